@@ -1,0 +1,35 @@
+# Copyright 2026 hip_reflex maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""flake8 over the package, as in the ament_python template."""
+
+from pathlib import Path
+
+from ament_flake8.main import main_with_errors
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+# The package's own sources; build/, install/, log/ and .venv/ are not ours.
+SOURCES = [str(REPO / p) for p in (
+    'hip_reflex', 'sim_bridge', 'launch', 'test', 'benchmarks', 'setup.py')
+    if (REPO / p).exists()]
+
+
+@pytest.mark.flake8
+@pytest.mark.linter
+def test_flake8():
+    rc, errors = main_with_errors(argv=SOURCES)
+    assert rc == 0, \
+        'Found %d code style errors / warnings:\n' % len(errors) + \
+        '\n'.join(errors)
