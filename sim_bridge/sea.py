@@ -220,15 +220,15 @@ def locked_sine_gain(params: SeaParams, frequency_hz: float, amplitude: float,
     """
     Amplitude ratio |tau| / |command| for a sine command, joint locked.
 
-    Simulates 0.3 s of settling plus at least 10 periods, then fits
+    Simulates 0.1 s of settling plus at least 3 periods, then fits
     ``a sin + b cos + c`` to the measured spring torque by least squares.
     """
     if not np.isfinite(frequency_hz) or frequency_hz <= 0.0:
         raise ValueError(f'frequency_hz must be > 0, got {frequency_hz!r}')
     bank = ActuatorBank([params], time_step, 'sea')
     bank.reset([0.0], [0.0])
-    settle = 0.3
-    record = max(10.0 / frequency_hz, 0.2)
+    settle = 0.1
+    record = max(3.0 / frequency_hz, 0.1)
     n = int(round((settle + record) / time_step))
     zero = np.zeros(1)
     t = np.arange(1, n + 1) * time_step
@@ -284,10 +284,10 @@ def measure_torque_bandwidth(params: SeaParams, time_step: float = 0.001,
     def gain_db(f):
         return 20.0 * np.log10(locked_sine_gain(params, f, sine_amp, time_step)) + 3.0103
 
-    grid = np.geomspace(1.0, 0.8 * nyquist, 30)
+    grid = np.geomspace(2.0, 0.8 * nyquist, 25)
     prev = grid[0]
     if gain_db(prev) < 0.0:
-        raise ValueError('SEA gain is below -3 dB already at 1 Hz')
+        raise ValueError('SEA gain is below -3 dB already at 2 Hz')
     bandwidth = float('nan')
     for f in grid[1:]:
         if gain_db(f) < 0.0:

@@ -215,3 +215,22 @@ def test_kinematics_solver_agrees_with_pybullet(plant):
     np.testing.assert_allclose(obs.joints.position, q[3:], atol=1e-12)
     com = kinematics.com_position(plant.config, q)
     assert obs.truth.com_position_world[0] == pytest.approx(com[0], abs=1e-9)
+
+
+def test_trunk_inertia_comes_from_the_urdf(plant):
+    info = plant._p.getDynamicsInfo(plant.body_id, plant._trunk_link,
+                                    physicsClientId=plant.client_id)
+    assert info[0] == pytest.approx(plant.config.trunk_mass)
+    assert info[2][1] == pytest.approx(plant.config.trunk_pitch_inertia)
+
+
+def test_pure_torque_push_spins_the_trunk_by_tau_dt_over_j():
+    """With zero hip torque the trunk (CoM at the hip) obeys theta_ddot = tau_ext / J."""
+    with BipedPlant(SimConfig(actuator_mode='ideal')) as p:
+        p.reset()
+        u = p.standing_efforts
+        p.apply_push([0.0, 0.0, 0.0], [0.0, 16.0, 0.0], 0.05)
+        for _ in range(50):
+            obs = p.step(u)
+        assert obs.truth.trunk_pitch_rate == pytest.approx(16.0 * 0.05 / 1.6, rel=1e-3)
+        assert obs.truth.trunk_pitch == pytest.approx(0.5 * 10.0 * 0.05 ** 2, rel=0.03)
