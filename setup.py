@@ -26,6 +26,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
+            'sim_bridge = sim_bridge.node:main',
         ],
     },
 )

@@ -41,3 +41,23 @@ sim_bridge:
         kd: 0.054
         motor_torque_limit: 120.0
         torque_limit: 60.0
+    # sim_bridge node (ROS interface); descriptions and ranges: `ros2 param describe`.
+    mode: realtime                # realtime (wall-clock paced) | lockstep (step per command)
+    joints: [left_hip, left_knee, right_hip, right_knee]  # = robot.joint_names; command order
+    command_timeout: 0.1          # [s] sim time a command is held before efforts go to zero
+    lockstep_timeout: 0.1         # [s] wall: lockstep steps without a command after this
+    push_duration: 0.1            # [s] sim time a /push wrench acts
+    real_time_factor: 1.0         # [-] realtime mode pacing target
+    max_catch_up_steps: 20        # [steps] realtime: most steps per timer callback when late
+    diagnostics_period: 0.5       # [s] wall, /diagnostics period
+    gui: false                    # PyBullet GUI instead of headless DIRECT
+    imu_frame_id: imu_link
+    world_frame_id: world         # /sim_bridge/ground_truth frame_id; /push frame
+    com_frame_id: com             # /sim_bridge/ground_truth child_frame_id
+    initial_x: 0.0                # [m] perturbation at start and on /sim_bridge/reset
+    initial_x_dot: 0.0            # [m/s]
+    initial_theta: 0.0            # [rad]
+    initial_theta_dot: 0.0        # [rad/s]
+    imu_orientation_variance: 1.0e-6          # [rad^2] diagonal; -1 = unknown
+    imu_angular_velocity_variance: 1.0e-6     # [(rad/s)^2]
+    imu_linear_acceleration_variance: 1.0e-4  # [(m/s^2)^2]

@@ -1,0 +1,414 @@
+"""
+The sim_bridge node with real rclpy and DDS (in-process, separate executor thread).
+
+Each test starts a bridge and a probe node (recorder and trivial lockstep
+controller) in one rclpy context of this module, spins them in a background
+thread, and stops and destroys them afterwards. ROS_DOMAIN_ID comes from the
+environment. Waits are bounded; there are no timing assertions.
+"""
+
+import math
+from pathlib import Path
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import TwistStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+import pytest
+from rcl_interfaces.msg import Log
+import rclpy
+from rclpy.context import Context
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import (DurabilityPolicy, qos_profile_sensor_data, QoSProfile,
+                       ReliabilityPolicy)
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from sim_bridge.config import SimConfig
+from sim_bridge.node import SimBridgeNode
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+
+pytestmark = [pytest.mark.ros, pytest.mark.sim]
+
+REPO = Path(__file__).resolve().parents[1]
+MS = 1_000_000  # [ns]
+RECORD_QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
+CLOCK_RECORD_QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def ns(stamp):
+    """Return a builtin_interfaces/Time as integer nanoseconds."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+@pytest.fixture(scope='module')
+def context():
+    """One rclpy context for the module, shut down at the end."""
+    ctx = Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    ctx.try_shutdown()
+
+
+class Harness:
+    """A bridge plus a probe node spinning in a background thread."""
+
+    def __init__(self, context, **params):
+        self.context = context
+        self.probe = Node('bridge_test_probe', context=context)
+        self.joint_states, self.imus, self.clocks = [], [], []
+        self.truths, self.diagnostics, self.logs = [], [], []
+        self.replies_left = 0
+        self.answered = -1  # stamp [ns] of the newest state answered
+        self.command = [0.0] * 4
+        self.commands_sent = 0
+        p = self.probe
+        p.create_subscription(JointState, '/joint_states', self.joint_states.append, RECORD_QOS)
+        p.create_subscription(Imu, '/imu/data', self.imus.append, RECORD_QOS)
+        p.create_subscription(Clock, '/clock', self.clocks.append, CLOCK_RECORD_QOS)
+        p.create_subscription(Odometry, '/sim_bridge/ground_truth', self.truths.append,
+                              RECORD_QOS)
+        p.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append,
+                              RECORD_QOS)
+        p.create_subscription(Log, '/rosout', self.logs.append, QoSProfile(
+            depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.VOLATILE))
+        # The trivial controller listens like the reflex does (sensor-data QoS).
+        p.create_subscription(JointState, '/joint_states', self._reply, qos_profile_sensor_data)
+        self.command_pub = p.create_publisher(Float64MultiArray, '/effort_controller/commands',
+                                              10)
+        self.push_pub = p.create_publisher(WrenchStamped, '/push', 10)
+        self.impulse_pub = p.create_publisher(TwistStamped, '/sim_bridge/impulse', 10)
+        self.reset_client = p.create_client(Trigger, '/sim_bridge/reset')
+        overrides = [Parameter(k, value=v) for k, v in params.items()]
+        self.bridge = SimBridgeNode(context=context, parameter_overrides=overrides)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.probe)
+        self.executor.add_node(self.bridge)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+        assert self.wait_for(lambda: (self.command_pub.get_subscription_count() >= 1
+                                      and self.bridge._joint_pub.get_subscription_count() >= 2
+                                      and self.bridge._truth_pub.get_subscription_count() >= 1
+                                      and self.impulse_pub.get_subscription_count() >= 1
+                                      and self.push_pub.get_subscription_count() >= 1),
+                             10.0), 'discovery did not complete'
+
+    def _spin(self):
+        while not self._stop.is_set():
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def _reply(self, msg):
+        # Answer each new state once; states from before the current run are stale.
+        stamp = ns(msg.header.stamp)
+        if self.replies_left > 0 and stamp > self.answered:
+            self.answered = stamp
+            self.replies_left -= 1
+            self.send(self.command)
+
+    def send(self, data):
+        """Publish one effort command."""
+        self.commands_sent += 1
+        self.command_pub.publish(Float64MultiArray(data=[float(v) for v in data]))
+
+    @staticmethod
+    def wait_for(predicate, timeout):
+        """Poll ``predicate`` until true or ``timeout`` s passed; return its last value."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            time.sleep(0.005)
+        return bool(predicate())
+
+    def run_ticks(self, count, timeout=20.0):
+        """
+        Let the controller answer ``count`` states; wait for the resulting states.
+
+        Returns the states published by these ``count`` steps.
+        """
+        start = round(self.bridge.sim_time * 1e9)  # the bridge waits: its time is settled
+
+        def new_states():
+            return [m for m in list(self.joint_states) if ns(m.header.stamp) > start]
+        self.answered = start
+        self.replies_left = count - 1
+        self.send(self.command)   # answers the state already published
+        assert self.wait_for(lambda: len(new_states()) >= count, timeout), \
+            f'got {len(new_states())} new joint states, expected {count}'
+        self.replies_left = 0
+        return new_states()
+
+    def wait_log(self, text, timeout=5.0):
+        """Wait for a /rosout line from the bridge containing ``text``."""
+        return self.wait_for(lambda: any(text in m.msg for m in list(self.logs)
+                                         if m.name == 'sim_bridge'), timeout)
+
+    def commands_status(self, predicate=lambda s, v: True, timeout=5.0):
+        """Wait for a 'sim_bridge: commands' status matching ``predicate``; return it."""
+        found = []
+
+        def check():
+            for array in list(self.diagnostics):
+                for status in array.status:
+                    values = {kv.key: kv.value for kv in status.values}
+                    if status.name == 'sim_bridge: commands' and predicate(status, values):
+                        found.append((status, values))
+                        return True
+            return False
+        assert self.wait_for(check, timeout), 'no matching diagnostics'
+        return found[0]
+
+    def close(self):
+        """Stop spinning and destroy both nodes."""
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+        self.executor.shutdown(timeout_sec=1.0)
+        self.bridge.destroy_node()
+        self.probe.destroy_node()
+
+
+@pytest.fixture
+def harness(context):
+    """Return a factory of harnesses that are closed after the test."""
+    made = []
+
+    def make(**params):
+        h = Harness(context, **params)
+        made.append(h)
+        return h
+    yield make
+    for h in made:
+        h.close()
+
+
+def test_lockstep_publishes_every_topic_once_per_command(harness):
+    h = harness(mode='lockstep', lockstep_timeout=5.0)
+    h.command = list(h.bridge.observation.joints.effort)  # hold the standing efforts
+    ticks = 100
+    timeouts = h.bridge._gate.timeout_count
+    states = h.run_ticks(ticks)
+    time.sleep(0.2)  # would reveal extra, unrequested steps
+    assert h.bridge._gate.timeout_count == timeouts
+    first = ns(states[0].header.stamp)
+    stamps = [ns(m.header.stamp) for m in h.joint_states if ns(m.header.stamp) >= first]
+    assert len(stamps) == ticks == h.commands_sent
+    assert stamps == [first + k * MS for k in range(ticks)]  # one per command, 1 ms apart
+
+    def stamps_of(messages, get=lambda m: m.header.stamp):
+        return [ns(get(m)) for m in list(messages) if ns(get(m)) >= first]
+    assert h.wait_for(lambda: len(stamps_of(h.imus)) >= ticks
+                      and len(stamps_of(h.truths)) >= ticks, 5.0)
+    assert stamps_of(h.imus) == stamps
+    assert stamps_of(h.truths) == stamps
+    assert h.wait_for(lambda: len(stamps_of(h.clocks, lambda m: m.clock)) >= ticks, 2.0)
+    assert stamps_of(h.clocks, lambda m: m.clock) == stamps
+    js = h.joint_states[-1]
+    assert js.name == ['left_hip', 'left_knee', 'right_hip', 'right_knee']
+    assert len(js.position) == len(js.velocity) == len(js.effort) == 4
+    assert h.imus[-1].header.frame_id == 'imu_link'
+    assert h.truths[-1].header.frame_id == 'world' and h.truths[-1].child_frame_id == 'com'
+    # Standing still: the CoM is near its standing height.
+    assert h.truths[-1].pose.pose.position.z == pytest.approx(
+        SimConfig().com_height, abs=0.01)
+
+
+def test_realtime_mode_publishes_on_the_physics_grid(harness):
+    h = harness(mode='realtime', diagnostics_period=0.1)
+    assert h.wait_for(lambda: len(h.joint_states) >= 200, 20.0)
+    stamps = [ns(m.header.stamp) for m in h.joint_states[:200]]
+    assert all(b - a == MS for a, b in zip(stamps, stamps[1:]))
+    assert h.wait_for(lambda: any(
+        s.name == 'sim_bridge: simulation'
+        and {kv.key: kv.value for kv in s.values}['mode'] == 'realtime'
+        for a in list(h.diagnostics) for s in a.status), 5.0)
+
+
+def _settle(h):
+    """Wait until no new state arrives (the lockstep bridge waits for a command)."""
+    count = -1
+    while count != len(h.truths):
+        count = len(h.truths)
+        time.sleep(0.1)
+    return h.truths[-1]
+
+
+def test_impulse_changes_velocity_at_once(harness):
+    h = harness(mode='lockstep', lockstep_timeout=5.0)
+    h.command = list(h.bridge.observation.joints.effort)
+    h.run_ticks(10)
+    before = _settle(h)
+    impulse = TwistStamped()
+    impulse.twist.linear.x = 0.2
+    impulse.twist.angular.y = 0.5
+    h.impulse_pub.publish(impulse)
+    assert h.wait_log('impulse: delta x_dot 0.2 m/s')
+    h.run_ticks(1)
+    after = h.truths[-1]
+    assert ns(after.header.stamp) == ns(before.header.stamp) + MS
+    # One 1 ms step of dynamics separates the two states.
+    assert after.twist.twist.linear.x - before.twist.twist.linear.x == pytest.approx(
+        0.2, abs=0.02)
+    assert after.twist.twist.angular.y - before.twist.twist.angular.y == pytest.approx(
+        0.5, abs=0.05)
+
+    bad = TwistStamped()
+    bad.twist.linear.x = math.nan
+    h.impulse_pub.publish(bad)
+    assert h.wait_log('rejected impulse: linear.x = nan is not finite')
+
+
+def test_push_changes_velocity_by_force_times_duration(harness):
+    duration, force = 0.05, 40.0  # [s], [N]
+    h = harness(mode='lockstep', lockstep_timeout=5.0, push_duration=duration)
+    h.command = list(h.bridge.observation.joints.effort)
+    h.run_ticks(5)
+    before = _settle(h)
+    push = WrenchStamped()
+    push.header.frame_id = 'world'
+    push.wrench.force.x = force
+    h.push_pub.publish(push)
+    assert h.wait_log('push: force [40.0, 0.0, 0.0] N')
+    steps = int(round(duration / 0.001))
+    h.run_ticks(steps)
+    after = h.truths[-1]
+    assert ns(after.header.stamp) == ns(before.header.stamp) + steps * MS
+    expected = force * duration / SimConfig().total_mass  # momentum: m dv = F dt
+    gained = after.twist.twist.linear.x - before.twist.twist.linear.x
+    assert gained == pytest.approx(expected, rel=0.15)
+
+    wrong = WrenchStamped()
+    wrong.header.frame_id = 'trunk'
+    h.push_pub.publish(wrong)
+    assert h.wait_log("push frame_id 'trunk' is not supported")
+
+
+def test_bad_commands_are_dropped_and_reported(harness):
+    h = harness(mode='lockstep', lockstep_timeout=5.0, diagnostics_period=0.05)
+    good = [0.5, 1.0, -0.5, -1.0]
+    h.command = good
+    h.run_ticks(1)
+    _settle(h)
+    count = len(h.joint_states)
+    h.send([1.0, 2.0, 3.0])
+    assert h.wait_log('dropped effort command: effort command has 3 values, expected 4')
+    h.send([1.0, math.nan, 3.0, 4.0])
+    status, values = h.commands_status(lambda s, v: v['rejected_commands'] == '2')
+    assert 'data[1] = nan is not finite' in values['last_rejection']
+    h.commands_status(lambda s, v: s.level == DiagnosticStatus.ERROR
+                      and 'rejected' in s.message)
+    assert values['accepted_commands'] == '1'
+    assert values['efforts'] == '0.5 1 -0.5 -1'  # the good command is still held
+    assert len(h.joint_states) == count  # dropped commands do not advance lockstep
+
+
+def test_command_timeout_zeroes_the_efforts(harness):
+    timeout_ms = 20
+    h = harness(mode='lockstep', lockstep_timeout=0.005, command_timeout=timeout_ms / 1000,
+                diagnostics_period=0.05, **{'actuators.mode': 'ideal'})
+    command = [0.5, 1.0, -0.5, -1.0]
+    h.send(command)
+    # Ideal actuators: the measured effort is the one applied over the last step.
+    assert h.wait_for(lambda: any(list(m.effort) == command for m in list(h.joint_states)),
+                      10.0), 'the command was never applied'
+    first = next(ns(m.header.stamp) for m in h.joint_states if list(m.effort) == command)
+    assert h.wait_for(lambda: ns(h.joint_states[-1].header.stamp) > first + 60 * MS, 20.0)
+    held = zeroed = 0
+    for js in h.joint_states:
+        age_ms = (ns(js.header.stamp) - first) / MS  # age of the command when applied
+        if 0 <= age_ms < timeout_ms:
+            assert list(js.effort) == command, age_ms
+            held += 1
+        elif age_ms > timeout_ms:
+            assert list(js.effort) == [0.0] * 4, age_ms
+            zeroed += 1
+    assert held == timeout_ms and zeroed >= 30
+    status, values = h.commands_status(lambda s, v: v['timed_out'] == 'true')
+    assert status.level == DiagnosticStatus.WARN and 'timed out' in status.message
+    assert values['efforts'] == '0 0 0 0'
+
+
+def test_reset_service_and_parameters(harness):
+    h = harness(mode='lockstep', lockstep_timeout=5.0)
+    h.run_ticks(30)   # zero efforts: the robot starts to sag
+    last = _settle(h)
+    assert h.reset_client.wait_for_service(timeout_sec=5.0)
+
+    def reset():
+        future = h.reset_client.call_async(Trigger.Request())
+        assert h.wait_for(future.done, 5.0)
+        return future.result()
+    response = reset()
+    assert response.success, response.message
+    assert h.wait_for(lambda: len(h.truths) > 0 and h.truths[-1] is not last, 5.0)
+    state = h.truths[-1]
+    assert ns(state.header.stamp) == ns(last.header.stamp) + MS  # time never goes back
+    assert state.twist.twist.linear.x == pytest.approx(0.0, abs=1e-6)
+    assert state.pose.pose.position.z == pytest.approx(SimConfig().com_height, abs=1e-3)
+
+    # A perturbed reset through the (run-time changeable) initial-state parameters.
+    result = h.bridge.set_parameters([Parameter('initial_x_dot', value=0.1)])[0]
+    assert result.successful, result.reason
+    last = h.truths[-1]
+    assert reset().success
+    assert h.wait_for(lambda: h.truths[-1] is not last, 5.0)
+    assert h.truths[-1].twist.twist.linear.x == pytest.approx(0.1, abs=1e-3)
+
+    rejected = h.bridge.set_parameters([Parameter('command_timeout', value=-1.0)])[0]
+    assert not rejected.successful and 'command_timeout' in rejected.reason
+    read_only = h.bridge.set_parameters([Parameter('mode', value='realtime')])[0]
+    assert not read_only.successful and 'read-only' in read_only.reason
+    ok = h.bridge.set_parameters([Parameter('command_timeout', value=0.25)])[0]
+    assert ok.successful and h.bridge._filter.command_timeout == 0.25
+
+
+@pytest.mark.parametrize('name, value, reason', [
+    ('mode', 'fast', "mode must be one of ('realtime', 'lockstep')"),
+    ('command_timeout', 0.0, 'command_timeout out of range'),
+    ('push_duration', math.inf, 'push_duration'),
+    ('joints', ['a', 'b'], 'joints must name the 4 joints'),
+    ('robot.trunk_mass', -1.0, 'robot.trunk_mass: trunk_mass must be a finite number > 0'),
+    ('actuators.mode', 'magic', 'actuators.mode'),
+    ('use_sim_time', True, 'use_sim_time must stay false'),
+    ('robot.joint_names', ['a', 'b', 'c', 'd'], 'and robot.joint_names'),
+    ('robot.time_step', 0.05, 'robot.time_step: time_step must be <= 0.01 s'),
+])
+def test_start_up_parameters_are_validated(context, name, value, reason):
+    with pytest.raises(InvalidParameterValueException) as info:
+        SimBridgeNode(context=context, parameter_overrides=[Parameter(name, value=value)])
+    assert reason in str(info.value)
+
+
+def _node_from_params_file(path):
+    """Start a bridge in its own context with ``--params-file path``; return its values."""
+    ctx = Context()
+    rclpy.init(context=ctx, args=['--ros-args', '--params-file', str(path)])
+    try:
+        node = SimBridgeNode(context=ctx)
+        try:
+            return {name: node.get_parameter(name).value
+                    for name in ('mode', 'command_timeout', 'robot.trunk_mass',
+                                 'actuators.knee.torque_limit')}
+        finally:
+            node.destroy_node()
+    finally:
+        ctx.try_shutdown()
+
+
+def test_config_sim_yaml_is_a_valid_params_file():
+    values = _node_from_params_file(REPO / 'config' / 'sim.yaml')
+    assert values == {'mode': 'realtime', 'command_timeout': 0.1, 'robot.trunk_mass': 20.0,
+                      'actuators.knee.torque_limit': 60.0}
+
+
+def test_bad_yaml_values_are_rejected_at_start_up(tmp_path):
+    text = (REPO / 'config' / 'sim.yaml').read_text()
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(text.replace('lockstep_timeout: 0.1 ', 'lockstep_timeout: -0.1 '))
+    with pytest.raises(InvalidParameterValueException, match='lockstep_timeout'):
+        _node_from_params_file(bad)
