@@ -1,0 +1,389 @@
+"""
+The single commander (issue 5 items 3-5, 7, 8) as a pure state machine.
+
+:class:`Commander` is ticked at the control rate with the current time, the
+latest estimate and (when the detector fired) a :class:`DisturbanceEvent`.
+Every tick returns exactly one :class:`Command`: one total hip torque ``tau``
+[N m] on the trunk, the four joint efforts (hips ``-tau/2`` each, knees from
+the virtual-leg height hold, :mod:`hip_reflex.virtual_leg`), the mode and a
+human-readable reason.  Modes:
+
+``STANDING``
+    Saturated LQR, ``tau = clip(-K s, +-tau_max)`` with ``s = (x, x_dot,
+    theta, theta_dot)`` and ``K`` from :func:`hip_reflex.lqr.design_lqr`.
+``PRIMITIVE``
+    A push was detected and a primitive planned from its frozen state
+    (:func:`hip_reflex.solver.solve_primitive`); it is followed from the
+    event's stamp.  Each tick commands the *average* primitive torque over
+    the tick ``[t, t + dt)``, so the commanded impulse matches the plan
+    whatever the tick phase; in the tick where the primitive ends (``t <= T <
+    t + dt``) the rest of the tick gets the LQR torque, and from the next tick
+    on the mode is ``STANDING``: the hand-over happens within one tick.  An
+    event during a primitive re-plans from the event's (current) state.
+``UNRECOVERABLE``
+    ``|S0| >= Phi`` or no admissible primitive: best effort, the saturated
+    single bang towards capture ``tau = sgn(S) tau_max`` from the current
+    ``S``, with ``step_required = True``.  Left for ``STANDING`` once ``|S|``
+    falls below ``unrecoverable_exit_s``; a new event re-plans.
+``STALE``
+    No estimate yet, or its older input is more than ``sensor_timeout`` old.
+    Safe command: **zero hip torque, and the knees' gravity feed-forward
+    (``F_z = M g``, no feedback) computed on the last good state** (on the
+    nominal standing pose if there never was one).  Why: without fresh data
+    no feedback is trustworthy, and a hip torque computed from old data can
+    inject energy in the wrong direction; zero hip torque cannot.  The knees
+    are not zeroed because the robot would fold onto its knees at once (the
+    standing knee torque is about 16 N m each), while the unforced LIPFM
+    diverges only with ``e^{omega t}`` (``1/omega`` = 0.2 s), so a short
+    dropout is survivable and the LQR resumes from the fresh state (any
+    primitive in progress is dropped: its timing is meaningless by then).
+
+The output is always finite, ``|tau| <= tau_max`` and every effort within its
+joint limit.
+"""
+
+from dataclasses import dataclass
+import enum
+import math
+from typing import Optional, Sequence, Tuple
+
+from hip_reflex.detector import DisturbanceEvent
+from hip_reflex.errors import UnrecoverableDisturbance
+from hip_reflex.estimator import EstimatedState
+from hip_reflex.leg_kinematics import com_position, standing_pose
+from hip_reflex.lipfm import LipfmParams
+from hip_reflex.robot_model import RobotModel
+from hip_reflex.solver import solve_primitive
+from hip_reflex.virtual_leg import DEFAULT_HEIGHT_GAINS, HeightGains, joint_efforts
+
+_NO_FEEDBACK = HeightGains(0.0, 0.0)
+
+
+class Mode(str, enum.Enum):
+    """Who commands the hip torque in a tick."""
+
+    STANDING = 'STANDING'
+    PRIMITIVE = 'PRIMITIVE'
+    UNRECOVERABLE = 'UNRECOVERABLE'
+    STALE = 'STALE'
+
+
+@dataclass(frozen=True)
+class CommanderConfig:
+    """
+    Settings of :class:`Commander`.
+
+    Attributes
+    ----------
+    lqr_gain : sequence of 4 float
+        ``K`` of ``tau = -K (x, x_dot, theta, theta_dot)`` [N, N s, N m, N m s].
+    control_period : float
+        Tick period dt [s], > 0.
+    sensor_timeout : float
+        Age of the older input stream beyond which the mode is STALE [s], > 0.
+    torque_headroom : float
+        Fraction (0, 1] of ``tau_max`` the primitive is planned with (the rest
+        is headroom); the command is clipped to the full ``tau_max``.
+    theta_max : float or None
+        Trunk pitch limit for the planner [rad] (None: not checked).
+    mu : float or None
+        Friction coefficient for the planner (None: not checked).
+    unrecoverable_exit_s : float
+        ``|S|`` [m/s] below which UNRECOVERABLE hands over to STANDING.
+    height_gains : HeightGains
+        Knee height-hold gains.
+
+    """
+
+    lqr_gain: Sequence[float]
+    control_period: float = 0.001  # [s]
+    sensor_timeout: float = 0.05  # [s]
+    torque_headroom: float = 1.0  # [-]
+    theta_max: Optional[float] = None  # [rad]
+    mu: Optional[float] = None  # [-]
+    unrecoverable_exit_s: float = 0.01  # [m/s]
+    height_gains: HeightGains = DEFAULT_HEIGHT_GAINS
+
+    def __post_init__(self):
+        try:
+            gain = tuple(float(k) for k in self.lqr_gain)
+        except (TypeError, ValueError):
+            raise ValueError(f'CommanderConfig.lqr_gain must be 4 numbers, '
+                             f'got {self.lqr_gain!r}') from None
+        if len(gain) != 4 or not all(math.isfinite(k) for k in gain):
+            raise ValueError(f'CommanderConfig.lqr_gain must be 4 finite numbers, got {gain!r}')
+        object.__setattr__(self, 'lqr_gain', gain)
+        for name in ('control_period', 'sensor_timeout', 'torque_headroom',
+                     'unrecoverable_exit_s'):
+            value = getattr(self, name)
+            if (isinstance(value, bool) or not isinstance(value, (int, float))
+                    or not math.isfinite(value) or value <= 0.0):
+                raise ValueError(f'CommanderConfig.{name} must be finite and > 0, got {value!r}')
+        if self.torque_headroom > 1.0:
+            raise ValueError(f'CommanderConfig.torque_headroom must be <= 1, '
+                             f'got {self.torque_headroom!r}')
+        for name in ('theta_max', 'mu'):
+            value = getattr(self, name)
+            if value is not None and (not isinstance(value, (int, float))
+                                      or not math.isfinite(value) or value <= 0.0):
+                raise ValueError(f'CommanderConfig.{name} must be None or finite > 0, '
+                                 f'got {value!r}')
+        if not isinstance(self.height_gains, HeightGains):
+            raise ValueError(f'CommanderConfig.height_gains must be HeightGains, '
+                             f'got {self.height_gains!r}')
+
+
+@dataclass(frozen=True)
+class Command:
+    """
+    The one command of a tick.
+
+    Attributes
+    ----------
+    stamp : float
+        Tick time [s].
+    mode : Mode
+        Who commanded.
+    tau : float
+        Total hip torque on the trunk [N m], ``|tau| <= tau_max``.
+    efforts : tuple of 4 float
+        Joint efforts [N m] in ``model.joint_names`` order.
+    reason : str
+        Why this mode (human-readable, for diagnostics).
+    step_required : bool
+        True in UNRECOVERABLE: hip torque alone cannot recover.
+    primitive : hip_reflex.primitives.Primitive or None
+        The primitive being followed (PRIMITIVE mode).
+    primitive_start : float or None
+        Its start stamp [s].
+
+    """
+
+    stamp: float
+    mode: Mode
+    tau: float
+    efforts: Tuple[float, float, float, float]
+    reason: str
+    step_required: bool = False
+    primitive: Optional[object] = None
+    primitive_start: Optional[float] = None
+
+    @property
+    def primitive_active(self) -> bool:
+        """Return whether a primitive commands this tick."""
+        return self.mode is Mode.PRIMITIVE
+
+
+def primitive_average(primitive, t0: float, t1: float) -> float:
+    """
+    Return the mean torque [N m] of a primitive over ``[t0, t1]`` (zero outside ``[0, T)``).
+
+    Exact for the piecewise-constant profile ``(sign, -sign, sign) tau_max`` on
+    ``[0, aT), [aT, bT), [bT, T)``.
+    """
+    if not t1 > t0:
+        return float(primitive.torque(t0))
+    t_a, t_b, t_end = primitive.switch_times()
+    tau = primitive.sign * primitive.tau_max
+    total = 0.0
+    for start, end, value in ((0.0, t_a, tau), (t_a, t_b, -tau), (t_b, t_end, tau)):
+        lo = start if start > t0 else t0
+        hi = end if end < t1 else t1
+        if hi > lo:
+            total += value * (hi - lo)
+    return total / (t1 - t0)
+
+
+class Commander:
+    """
+    Choose the one hip-torque command of each control tick.
+
+    Parameters
+    ----------
+    model : RobotModel
+        The robot.
+    config : CommanderConfig
+        Settings.
+    params : LipfmParams, optional
+        LIPFM parameters; default ``model.lipfm_params()``.
+
+    """
+
+    def __init__(self, model: RobotModel, config: CommanderConfig,
+                 params: Optional[LipfmParams] = None):
+        if not isinstance(model, RobotModel):
+            raise TypeError(f'model must be a RobotModel, got {model!r}')
+        if not isinstance(config, CommanderConfig):
+            raise TypeError(f'config must be a CommanderConfig, got {config!r}')
+        self._model = model
+        self._config = config
+        self._params = model.lipfm_params() if params is None else params
+        self._tau_max = float(self._params.tau_max)
+        self._omega = float(self._params.omega)
+        self._plan_params = LipfmParams(
+            mass=self._params.mass, com_height=self._params.com_height,
+            inertia=self._params.inertia, tau_max=self._tau_max * config.torque_headroom,
+            gravity=self._params.gravity)
+        q_hip, q_knee = standing_pose(model)
+        x, z_foot = com_position(model, 0.0, q_hip, q_knee)
+        self._nominal = EstimatedState(stamp=0.0, x=x, x_dot=0.0, theta=0.0, theta_dot=0.0,
+                                       z=z_foot + model.foot_radius, z_dot=0.0,
+                                       q_hip=q_hip, q_knee=q_knee)
+        self.reset()
+
+    def reset(self):
+        """Back to STANDING with no plan and no remembered state."""
+        self._mode = Mode.STANDING
+        self._primitive = None
+        self._start = None
+        self._last_good = None
+        self._reason = 'standing'
+
+    @property
+    def mode(self) -> Mode:
+        """Return the mode of the last tick."""
+        return self._mode
+
+    def lqr_torque(self, state) -> float:
+        """Return the saturated LQR torque ``clip(-K s, +-tau_max)`` [N m] (paper Eq. 39)."""
+        k = self._config.lqr_gain
+        tau = -(k[0] * state.x + k[1] * state.x_dot + k[2] * state.theta
+                + k[3] * state.theta_dot)
+        return self._clip(tau)
+
+    def _clip(self, tau):
+        limit = self._tau_max
+        if not math.isfinite(tau):
+            return 0.0
+        return -limit if tau < -limit else (limit if tau > limit else tau)
+
+    def _plan(self, event: DisturbanceEvent):
+        """Plan from an event: PRIMITIVE or UNRECOVERABLE."""
+        if not event.recoverable:
+            self._enter_unrecoverable(
+                f'unrecoverable push: |S0| = {abs(event.s0):.4g} m/s >= Phi = '
+                f'{self._params.phi:.4g} m/s (case {event.case}); step required')
+            return
+        try:
+            primitive = solve_primitive(event.initial, self._plan_params, 'auto',
+                                        theta_max=self._config.theta_max, mu=self._config.mu)
+        except UnrecoverableDisturbance as exc:
+            self._enter_unrecoverable(f'no admissible primitive ({exc.reason}): {exc}; '
+                                      'step required')
+            return
+        except ValueError as exc:  # malformed plan inputs: never leave the robot uncommanded
+            self._enter_unrecoverable(f'planning failed: {exc}; step required')
+            return
+        self._mode = Mode.PRIMITIVE
+        self._primitive = primitive
+        self._start = event.stamp
+        self._reason = (f'{primitive.kind} primitive (case {event.case}, S0 = {event.s0:.4g} '
+                        f'm/s, T = {primitive.T:.4g} s, a = {primitive.a:.4g}, '
+                        f'b = {primitive.b:.4g})')
+
+    def _enter_unrecoverable(self, reason):
+        self._mode = Mode.UNRECOVERABLE
+        self._primitive = None
+        self._start = None
+        self._reason = reason
+
+    def _efforts(self, tau, state, gains):
+        try:
+            return joint_efforts(self._model, tau, state.theta, state.q_hip, state.q_knee,
+                                 state.x, state.z, state.z_dot, gains=gains)
+        except ValueError:
+            # CoM at or below the ground (fallen): no meaningful height hold.
+            hip = -tau / self._model.leg_count
+            return hip, 0.0, hip, 0.0
+
+    @staticmethod
+    def _finite(state):
+        return all(math.isfinite(v) for v in (
+            state.stamp, state.x, state.x_dot, state.theta, state.theta_dot, state.z,
+            state.z_dot, state.q_hip, state.q_knee, state.joint_stamp, state.imu_stamp))
+
+    def tick(self, now: float, state: Optional[EstimatedState],
+             event: Optional[DisturbanceEvent] = None) -> Command:
+        """
+        Return the one command of this tick.
+
+        Parameters
+        ----------
+        now : float
+            Current time [s] (same clock as the sample stamps).
+        state : EstimatedState or None
+            The latest estimate (None if there is none yet).
+        event : DisturbanceEvent, optional
+            A push detected since the last tick.
+
+        Raises
+        ------
+        ValueError
+            If ``now`` is not finite.
+
+        """
+        if not math.isfinite(now):
+            raise ValueError(f'Commander.tick: now must be finite, got {now!r}')
+        cfg = self._config
+        if state is not None and not self._finite(state):
+            state = None
+        if state is not None:
+            self._last_good = state
+        age = None if state is None else now - state.oldest_stamp
+        if age is None or age > cfg.sensor_timeout:
+            self._mode = Mode.STALE
+            self._primitive = None
+            self._start = None
+            if age is None:
+                self._reason = 'no sensor data'
+            else:
+                self._reason = (f'sensors stale: joint age {now - state.joint_stamp:.3g} s, '
+                                f'IMU age {now - state.imu_stamp:.3g} s > '
+                                f'{cfg.sensor_timeout:.3g} s; zero hip torque, knee gravity hold')
+            hold = self._last_good if self._last_good is not None else self._nominal
+            return Command(now, Mode.STALE, 0.0, self._efforts(0.0, hold, _NO_FEEDBACK),
+                           self._reason)
+        if self._mode is Mode.STALE:
+            self._mode = Mode.STANDING
+            self._reason = 'sensors back: LQR'
+
+        if event is not None:
+            self._plan(event)
+
+        tau = None
+        primitive, start = self._primitive, self._start
+        if self._mode is Mode.PRIMITIVE:
+            t0 = now - start
+            if t0 < 0.0:
+                t0 = 0.0
+            dt = cfg.control_period
+            t_end = primitive.T
+            if t0 >= t_end:
+                self._mode = Mode.STANDING
+                self._primitive = None
+                self._start = None
+                self._reason = f'{primitive.kind} primitive ended: LQR'
+            elif t0 + dt <= t_end:
+                tau = self._clip(primitive_average(primitive, t0, t0 + dt))
+            else:  # ends inside this tick: the rest of the tick is the LQR's
+                part = (t_end - t0) / dt
+                tau = self._clip(part * primitive_average(primitive, t0, t_end)
+                                 + (1.0 - part) * self.lqr_torque(state))
+        elif self._mode is Mode.UNRECOVERABLE:
+            s = self._omega * state.x + state.x_dot
+            if abs(s) < cfg.unrecoverable_exit_s:
+                self._mode = Mode.STANDING
+                self._reason = f'|S| = {abs(s):.3g} m/s captured: LQR'
+            else:
+                tau = math.copysign(self._tau_max, s)
+                return Command(now, Mode.UNRECOVERABLE, tau,
+                               self._efforts(tau, state, cfg.height_gains), self._reason,
+                               step_required=True)
+        if tau is None:
+            if self._mode is not Mode.STANDING:  # defensive: cannot happen
+                self._mode = Mode.STANDING
+            tau = self.lqr_torque(state)
+            return Command(now, Mode.STANDING, tau, self._efforts(tau, state, cfg.height_gains),
+                           self._reason)
+        return Command(now, Mode.PRIMITIVE, tau, self._efforts(tau, state, cfg.height_gains),
+                       self._reason, primitive=primitive, primitive_start=start)

@@ -1,0 +1,364 @@
+"""Tests of hip_reflex.commander: one command per tick, modes, hand-over, re-plan, safety."""
+
+import math
+
+from hip_reflex.commander import Command, Commander, CommanderConfig, Mode, primitive_average
+from hip_reflex.detector import PushDetector
+from hip_reflex.estimator import EstimatedState
+from hip_reflex.leg_kinematics import standing_pose
+from hip_reflex.lipfm import advance_constant_torque, LipfmState
+from hip_reflex.primitives import Primitive
+from hip_reflex.robot_model import RobotModel
+from hip_reflex.solver import solve_primitive
+from hip_reflex.virtual_leg import HeightGains, joint_efforts
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+import pytest
+from scipy.linalg import solve_continuous_are
+
+MODEL = RobotModel()
+PARAMS = MODEL.lipfm_params()
+DT = 0.001
+Q_HIP, Q_KNEE = standing_pose(MODEL)
+
+
+def lqr_gain(q=(100.0, 10.0, 50.0, 5.0), r=0.05):
+    """K of the LIPFM (DESIGN.md 4.1) from the continuous Riccati equation, independently."""
+    w2 = PARAMS.omega ** 2
+    a = np.array([[0, 1, 0, 0], [w2, 0, 0, 0], [0, 0, 0, 1], [0, 0, 0, 0]], dtype=float)
+    b = np.array([[0.0], [-1.0 / (PARAMS.mass * PARAMS.com_height)], [0.0],
+                  [1.0 / PARAMS.inertia]])
+    p = solve_continuous_are(a, b, np.diag(q), np.array([[r]]))
+    return tuple((b.T @ p / r).ravel())
+
+
+GAIN = lqr_gain()
+CONFIG = CommanderConfig(lqr_gain=GAIN, control_period=DT)
+
+
+def est(t, x=0.0, x_dot=0.0, theta=0.0, theta_dot=0.0, joint_stamp=None, imu_stamp=None):
+    return EstimatedState(stamp=t, x=x, x_dot=x_dot, theta=theta, theta_dot=theta_dot,
+                          z=MODEL.com_height, z_dot=0.0, q_hip=Q_HIP, q_knee=Q_KNEE,
+                          joint_stamp=t if joint_stamp is None else joint_stamp,
+                          imu_stamp=t if imu_stamp is None else imu_stamp)
+
+
+def from_lipfm(t, s):
+    return est(t, s.x, s.x_dot, s.theta, s.theta_dot)
+
+
+def check_command(cmd):
+    assert isinstance(cmd, Command) and isinstance(cmd.mode, Mode)
+    assert math.isfinite(cmd.tau) and abs(cmd.tau) <= PARAMS.tau_max
+    assert len(cmd.efforts) == 4 and all(math.isfinite(e) for e in cmd.efforts)
+    assert abs(cmd.efforts[0]) <= MODEL.hip_joint_limit
+    assert abs(cmd.efforts[1]) <= MODEL.knee_torque_limit
+    # Hip efforts realise tau (no clipping at the hips: |tau|/2 <= the joint limit).
+    assert -(cmd.efforts[0] + cmd.efforts[2]) == pytest.approx(cmd.tau, abs=1e-12)
+
+
+def test_lqr_gain_stabilises_the_model():
+    w2 = PARAMS.omega ** 2
+    a = np.array([[0, 1, 0, 0], [w2, 0, 0, 0], [0, 0, 0, 1], [0, 0, 0, 0]], dtype=float)
+    b = np.array([[0.0], [-1.0 / (PARAMS.mass * PARAMS.com_height)], [0.0],
+                  [1.0 / PARAMS.inertia]])
+    assert np.all(np.linalg.eigvals(a - b @ np.array([GAIN])).real < 0.0)
+
+
+def test_no_data_is_stale_with_nominal_knee_hold():
+    cmd = Commander(MODEL, CONFIG).tick(0.0, None)
+    check_command(cmd)
+    assert cmd.mode is Mode.STALE and cmd.tau == 0.0 and 'no sensor data' in cmd.reason
+    expected = joint_efforts(MODEL, 0.0, 0.0, Q_HIP, Q_KNEE, 0.0, MODEL.com_height, 0.0,
+                             gains=HeightGains(0.0, 0.0))
+    assert cmd.efforts == pytest.approx(expected)
+    assert cmd.efforts[1] < 0.0  # holds the weight
+
+
+def test_standing_is_saturated_lqr():
+    com = Commander(MODEL, CONFIG)
+    state = est(1.0, x=0.002, x_dot=-0.01, theta=0.01, theta_dot=0.05)
+    cmd = com.tick(1.0, state)
+    check_command(cmd)
+    expected = -(GAIN[0] * 0.002 + GAIN[1] * -0.01 + GAIN[2] * 0.01 + GAIN[3] * 0.05)
+    assert cmd.mode is Mode.STANDING and cmd.tau == pytest.approx(expected)
+    big = com.tick(1.001, est(1.001, x=0.3, x_dot=1.0))
+    assert big.tau == PARAMS.tau_max  # CoM ahead and moving forward: pitch forward (Eq. 3)
+
+
+def test_primitive_average_exact():
+    prim = Primitive('UTB', 1, 1.0, 0.2, 0.7, 10.0)
+    assert primitive_average(prim, 0.0, 0.1) == 10.0
+    assert primitive_average(prim, 0.15, 0.25) == pytest.approx(0.5 * 10 - 0.5 * 10)
+    assert primitive_average(prim, 0.0, 1.0) == pytest.approx(10 * (0.2 - 0.5 + 0.3))
+    assert primitive_average(prim, 0.95, 1.05) == pytest.approx(5.0)
+    assert primitive_average(prim, 2.0, 3.0) == 0.0
+
+
+def run_primitive_episode(push, steps, second_push=None):
+    """Exact LIPFM closed through detector + commander, ZOH torque per tick."""
+    det = PushDetector(PARAMS)
+    com = Commander(MODEL, CONFIG)
+    state = LipfmState(0.0, 0.0, 0.0, 0.0)
+    commands, events = [], []
+    for k in range(steps):
+        t = k * DT
+        if k == 10:
+            state = LipfmState(state.x + push[0], state.x_dot + push[1], state.theta,
+                               state.theta_dot + push[2])
+        if second_push is not None and k == second_push[0]:
+            state = LipfmState(state.x, state.x_dot + second_push[1], state.theta,
+                               state.theta_dot)
+        measured = from_lipfm(t, state)
+        event = det.update(measured)
+        if event is not None:
+            events.append(event)
+        cmd = com.tick(t, measured, event)
+        check_command(cmd)
+        commands.append(cmd)
+        state = advance_constant_torque(state, PARAMS, cmd.tau, DT)
+    return state, commands, events
+
+
+@pytest.mark.parametrize('push', [(0.005, 0.2, 0.0), (0.005, 0.2, 0.5), (0.0, 0.0, 0.5),
+                                  (0.0, -0.15, 0.0)])
+def test_paper_pushes_recover_on_the_exact_model(push):
+    final, commands, events = run_primitive_episode(push, 5000)
+    assert len(events) == 1
+    modes = [c.mode for c in commands]
+    start = modes.index(Mode.PRIMITIVE)
+    assert start == 10  # reacts in the tick that sees the push
+    end = start + modes[start:].index(Mode.STANDING)
+    assert all(m is Mode.STANDING for m in modes[end:])  # one hand-over, no way back
+    prim = commands[start].primitive
+    assert prim == solve_primitive(events[0].initial, PARAMS)
+    # The hand-over happens in the tick after the one in which the primitive ends.
+    assert (end - start - 1) * DT <= prim.T < (end - start) * DT + 1e-12
+    # While fully inside the primitive, the command is the primitive's torque.
+    for k in range(start, end - 1):
+        t0 = (k - start) * DT
+        assert commands[k].tau == pytest.approx(primitive_average(prim, t0, t0 + DT))
+    s_final = PARAMS.omega * final.x + final.x_dot
+    assert abs(s_final) < 0.01 and abs(final.theta) < 0.01 and abs(final.theta_dot) < 0.05
+
+
+def test_primitive_impulse_matches_plan():
+    _, commands, _ = run_primitive_episode((0.005, 0.2, 0.0), 2000)
+    prim = next(c.primitive for c in commands if c.primitive is not None)
+    active = [c for c in commands if c.mode is Mode.PRIMITIVE]
+    last = active[-1]
+    t_last = last.stamp - last.primitive_start
+    lqr_part = (t_last + DT - prim.T) / DT
+    impulse = sum(c.tau for c in active[:-1]) * DT
+    impulse += (1 - lqr_part) * primitive_average(prim, t_last, prim.T) * DT
+    planned = prim.sign * prim.tau_max * prim.T * (1 - 2 * (prim.b - prim.a))
+    assert impulse == pytest.approx(planned, abs=1e-9)
+
+
+def test_new_push_during_primitive_replans_from_current_state():
+    final, commands, events = run_primitive_episode((0.005, 0.2, 0.0), 5000,
+                                                    second_push=(300, 0.1))
+    assert len(events) == 2 and events[1].trigger == 'jump'
+    replanned = commands[300]
+    assert replanned.mode is Mode.PRIMITIVE
+    assert replanned.primitive_start == pytest.approx(0.3)
+    assert replanned.primitive == solve_primitive(events[1].initial, PARAMS)
+    assert replanned.primitive != commands[299].primitive
+    s_final = PARAMS.omega * final.x + final.x_dot
+    assert abs(s_final) < 0.01 and abs(final.theta) < 0.01
+
+
+def test_unrecoverable_push_best_effort_single_bang():
+    det = PushDetector(PARAMS)
+    com = Commander(MODEL, CONFIG)
+    state = est(0.0, x_dot=1.2 * PARAMS.phi)
+    event = det.update(state)
+    assert not event.recoverable
+    cmd = com.tick(0.0, state, event)
+    check_command(cmd)
+    assert cmd.mode is Mode.UNRECOVERABLE and cmd.step_required
+    assert cmd.tau == PARAMS.tau_max  # towards capture: tau = sgn(S) tau_max
+    assert 'step required' in cmd.reason
+    neg = com.tick(0.001, est(0.001, x_dot=-0.6))
+    assert neg.tau == -PARAMS.tau_max and neg.step_required
+    # Captured: back to the LQR.
+    back = com.tick(0.002, est(0.002, x_dot=0.001))
+    assert back.mode is Mode.STANDING and not back.step_required
+
+
+def test_no_admissible_primitive_is_unrecoverable():
+    config = CommanderConfig(lqr_gain=GAIN, theta_max=0.01)
+    det = PushDetector(PARAMS)
+    com = Commander(MODEL, config)
+    state = est(0.0, x=0.005, x_dot=0.2)
+    event = det.update(state)
+    assert event.recoverable
+    cmd = com.tick(0.0, state, event)
+    assert cmd.mode is Mode.UNRECOVERABLE and 'pitch_limit' in cmd.reason
+    assert cmd.tau == PARAMS.tau_max
+
+
+def test_headroom_plans_with_less_torque():
+    config = CommanderConfig(lqr_gain=GAIN, torque_headroom=0.8)
+    com = Commander(MODEL, config)
+    det = PushDetector(PARAMS)
+    state = est(0.0, x=0.005, x_dot=0.2)
+    cmd = com.tick(0.0, state, det.update(state))
+    assert cmd.mode is Mode.PRIMITIVE
+    assert cmd.primitive.tau_max == pytest.approx(0.8 * PARAMS.tau_max)
+    assert abs(cmd.tau) == pytest.approx(0.8 * PARAMS.tau_max)
+
+
+def test_stale_sensors_mid_primitive_then_resume():
+    det = PushDetector(PARAMS)
+    com = Commander(MODEL, CONFIG)
+    pushed = est(0.0, x=0.005, x_dot=0.2, theta=0.05)
+    assert com.tick(0.0, pushed, det.update(pushed)).mode is Mode.PRIMITIVE
+    # The IMU stops; joints keep coming.
+    late = est(0.1, x=0.01, x_dot=0.1, theta=0.05, imu_stamp=0.0)
+    cmd = com.tick(0.1, late)
+    check_command(cmd)
+    assert cmd.mode is Mode.STALE and cmd.tau == 0.0 and 'IMU age' in cmd.reason
+    hold = joint_efforts(MODEL, 0.0, late.theta, late.q_hip, late.q_knee, late.x, late.z,
+                         late.z_dot, gains=HeightGains(0.0, 0.0))
+    assert cmd.efforts == pytest.approx(hold)
+    fresh = est(0.2, x=0.001)
+    resumed = com.tick(0.2, fresh)
+    assert resumed.mode is Mode.STANDING  # the old primitive is dropped
+    assert resumed.tau == pytest.approx(com.lqr_torque(fresh))
+
+
+def test_event_at_startup_without_data_is_ignored_safely():
+    cmd = Commander(MODEL, CONFIG).tick(5.0, est(0.0))
+    assert cmd.mode is Mode.STALE
+
+
+def test_non_finite_now_raises():
+    with pytest.raises(ValueError, match='now'):
+        Commander(MODEL, CONFIG).tick(math.nan, None)
+
+
+@pytest.mark.parametrize('kwargs, name', [
+    ({'lqr_gain': (1.0, 2.0)}, 'lqr_gain'),
+    ({'lqr_gain': (1.0, 2.0, math.nan, 0.0)}, 'lqr_gain'),
+    ({'control_period': 0.0}, 'control_period'),
+    ({'sensor_timeout': -1.0}, 'sensor_timeout'),
+    ({'torque_headroom': 1.5}, 'torque_headroom'),
+    ({'theta_max': -0.1}, 'theta_max'),
+])
+def test_config_validation(kwargs, name):
+    args = {'lqr_gain': GAIN}
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=name):
+        CommanderConfig(**args)
+
+
+finite = st.floats(-1e3, 1e3)
+weird = st.one_of(finite, st.sampled_from([math.nan, math.inf, -math.inf, 1e300, -1e300]))
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(weird, weird, weird, weird, weird, st.booleans(), st.floats(0, 0.2)),
+                min_size=1, max_size=30))
+def test_fuzz_output_always_finite_and_within_limits(ticks):
+    det = PushDetector(PARAMS)
+    com = Commander(MODEL, CONFIG)
+    t = 0.0
+    for x, x_dot, theta, theta_dot, z, drop, gap in ticks:
+        t += DT + gap
+        state = None if drop else EstimatedState(
+            stamp=t, x=x, x_dot=x_dot, theta=theta, theta_dot=theta_dot, z=z, z_dot=0.0,
+            q_hip=Q_HIP, q_knee=Q_KNEE, joint_stamp=t, imu_stamp=t)
+        event = None
+        if state is not None and all(math.isfinite(v) for v in (x, x_dot, theta, theta_dot)):
+            event = det.update(state)
+        cmd = com.tick(t, state, event)
+        assert math.isfinite(cmd.tau) and abs(cmd.tau) <= PARAMS.tau_max
+        assert all(math.isfinite(e) for e in cmd.efforts)
+        assert abs(cmd.efforts[0]) <= MODEL.hip_joint_limit
+        assert abs(cmd.efforts[1]) <= MODEL.knee_torque_limit
+        assert cmd.step_required == (cmd.mode is Mode.UNRECOVERABLE)
+
+
+# Closed loop on the simulated robot (sim_bridge.plant, PyBullet, SEA actuators) ----------
+
+def run_sim(seconds, reset=None, impulse=None):
+    """Plant -> Estimator -> PushDetector -> Commander -> plant, 1 kHz, no ROS."""
+    pytest.importorskip('pybullet')
+    from hip_reflex.estimator import Estimator, ImuSample, JointSample
+    from sim_bridge.plant import BipedPlant
+    plant = BipedPlant()
+    try:
+        obs = plant.reset(**(reset or {}))
+        estimator = Estimator(MODEL)
+        detector = PushDetector(PARAMS)
+        commander = Commander(MODEL, CONFIG)
+        log = []
+        for k in range(int(round(seconds / plant.time_step))):
+            if impulse is not None and k == 100:
+                plant.apply_impulse(**impulse)
+                obs = plant.observe()
+            j, imu = obs.joints, obs.imu
+            assert estimator.update_joints(JointSample(obs.time, j.names, j.position,
+                                                       j.velocity, j.effort))
+            assert estimator.update_imu(ImuSample(obs.time, imu.orientation_xyzw,
+                                                  imu.angular_velocity_body,
+                                                  imu.linear_acceleration_body))
+            state = estimator.state
+            event = detector.update(state)
+            cmd = commander.tick(obs.time, state, event)
+            check_command(cmd)
+            truth = obs.truth
+            log.append((obs.time, cmd, event, truth, state))
+            if truth.fallen:
+                break
+            obs = plant.step(cmd.efforts)
+        return log
+    finally:
+        plant.close()
+
+
+def recovered_at(log):
+    """First time from which the DESIGN.md 6 recovery test holds on the ground truth."""
+    since = None
+    for t, _, _, truth, _ in log:
+        s = PARAMS.omega * (truth.com_position_world[0] - truth.foot_position_world[0]) \
+            + truth.com_velocity_world[0]
+        ok = abs(s) < 0.01 and abs(truth.trunk_pitch) < 0.01 and abs(truth.trunk_pitch_rate) < 0.05
+        since = (since if since is not None else t) if ok else None
+    return since
+
+
+def test_sim_standing_estimate_matches_truth_and_height_is_held():
+    log = run_sim(1.0)
+    assert not log[-1][3].fallen and len(log) == 1000
+    assert all(cmd.mode is Mode.STANDING for _, cmd, _, _, _ in log)
+    assert all(event is None for _, _, event, _, _ in log)
+    for _, _, _, truth, state in log:
+        x_true = truth.com_position_world[0] - truth.foot_position_world[0]
+        assert state.x == pytest.approx(x_true, abs=1e-4)
+        assert state.z == pytest.approx(truth.com_position_world[2], abs=1e-3)
+        assert state.theta == pytest.approx(truth.trunk_pitch, abs=1e-4)
+        assert abs(state.z - MODEL.com_height) < 1e-3
+
+
+@pytest.mark.parametrize('name, reset, impulse, case', [
+    ('small push', None, {'delta_x_dot': 0.05}, 2),
+    ('ATB pitch', {'theta': 0.75}, None, None),
+])
+def test_sim_small_push_and_trunk_pitch_recovered(name, reset, impulse, case):
+    log = run_sim(3.0, reset=reset, impulse=impulse)
+    assert not log[-1][3].fallen, name
+    events = [event for _, _, event, _, _ in log if event is not None]
+    assert len(events) == 1
+    if case is not None:
+        assert events[0].case == case and events[0].kind == 'STB'
+        assert events[0].s0 <= 0.15 * PARAMS.phi
+    else:
+        assert events[0].kind in ('ATB', 'UTB')
+    modes = [cmd.mode for _, cmd, _, _, _ in log]
+    start = modes.index(Mode.PRIMITIVE)
+    end = start + modes[start:].index(Mode.STANDING)
+    assert all(m is Mode.STANDING for m in modes[end:])
+    assert recovered_at(log) is not None and recovered_at(log) < 3.0
