@@ -47,6 +47,8 @@ import enum
 import math
 from typing import Optional, Sequence, Tuple
 
+import numpy as np
+
 from hip_reflex.detector import DisturbanceEvent
 from hip_reflex.errors import UnrecoverableDisturbance
 from hip_reflex.estimator import EstimatedState
@@ -75,8 +77,9 @@ class CommanderConfig:
 
     Attributes
     ----------
-    lqr_gain : sequence of 4 float
-        ``K`` of ``tau = -K (x, x_dot, theta, theta_dot)`` [N, N s, N m, N m s].
+    lqr_gain : sequence of 4 float or (1, 4) array
+        ``K`` of ``tau = -K (x, x_dot, theta, theta_dot)`` [N, N s, N m, N m s]
+        (e.g. from :func:`hip_reflex.lqr.design_lqr`).
     control_period : float
         Tick period dt [s], > 0.
     sensor_timeout : float
@@ -105,8 +108,8 @@ class CommanderConfig:
     height_gains: HeightGains = DEFAULT_HEIGHT_GAINS
 
     def __post_init__(self):
-        try:
-            gain = tuple(float(k) for k in self.lqr_gain)
+        try:  # accepts a 4-sequence or a (1, 4) gain matrix
+            gain = tuple(float(k) for k in np.asarray(self.lqr_gain, dtype=float).ravel())
         except (TypeError, ValueError):
             raise ValueError(f'CommanderConfig.lqr_gain must be 4 numbers, '
                              f'got {self.lqr_gain!r}') from None

@@ -239,8 +239,14 @@ def test_non_finite_now_raises():
         Commander(MODEL, CONFIG).tick(math.nan, None)
 
 
+def test_gain_matrix_accepted():
+    config = CommanderConfig(lqr_gain=np.array([GAIN]))
+    assert config.lqr_gain == pytest.approx(GAIN)
+
+
 @pytest.mark.parametrize('kwargs, name', [
     ({'lqr_gain': (1.0, 2.0)}, 'lqr_gain'),
+    ({'lqr_gain': 'abcd'}, 'lqr_gain'),
     ({'lqr_gain': (1.0, 2.0, math.nan, 0.0)}, 'lqr_gain'),
     ({'control_period': 0.0}, 'control_period'),
     ({'sensor_timeout': -1.0}, 'sensor_timeout'),
