@@ -47,8 +47,6 @@ import enum
 import math
 from typing import Optional, Sequence, Tuple
 
-import numpy as np
-
 from hip_reflex.detector import DisturbanceEvent
 from hip_reflex.errors import UnrecoverableDisturbance
 from hip_reflex.estimator import EstimatedState
@@ -57,6 +55,7 @@ from hip_reflex.lipfm import LipfmParams
 from hip_reflex.robot_model import RobotModel
 from hip_reflex.solver import solve_primitive
 from hip_reflex.virtual_leg import DEFAULT_HEIGHT_GAINS, HeightGains, joint_efforts
+import numpy as np
 
 _NO_FEEDBACK = HeightGains(0.0, 0.0)
 
