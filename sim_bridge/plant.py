@@ -185,7 +185,8 @@ class BipedPlant:
         self._state_links = [self._trunk_link] + self._leg_links
         masses = np.array([config.trunk_mass, config.thigh_mass, config.shank_mass,
                            config.thigh_mass, config.shank_mass])
-        self._mass_fraction = masses / masses.sum()  # slider links (2 g) are left out
+        # Slider links (2 g) are left out of the whole-robot CoM.
+        self._mass_fraction_list = (masses / masses.sum()).tolist()
         p.setJointMotorControlArray(self._body, self._all_joints, p.VELOCITY_CONTROL,
                                     forces=[0.0] * len(self._all_joints),
                                     physicsClientId=cid)
@@ -274,6 +275,7 @@ class BipedPlant:
         self._preload = preload
         self._actuators.reset(q[3:], qd[3:], preload)
         self.time = 0.0
+        self._steps = 0
         self._push_steps = 0
         self._airborne_time = 0.0
         self._fallen = False
@@ -316,24 +318,26 @@ class BipedPlant:
         if cmd.shape != (4,):
             raise PlantInputError(
                 f'joint_efforts must have 4 entries {self.joint_names}, got shape {cmd.shape}')
-        if not np.all(np.isfinite(cmd)):
-            i = int(np.nonzero(~np.isfinite(cmd))[0][0])
+        cmd_list = cmd.tolist()
+        if not all(math.isfinite(v) for v in cmd_list):
+            i = next(i for i, v in enumerate(cmd_list) if not math.isfinite(v))
             raise PlantInputError(
-                f'joint_efforts[{i}] ({self.joint_names[i]}) is not finite: {cmd[i]!r}')
+                f'joint_efforts[{i}] ({self.joint_names[i]}) is not finite: {cmd_list[i]!r}')
         p, cid = self._p, self._client
-        qj, vj = self._joint_pos, self._joint_vel
-        applied = self._actuators.step(cmd, qj, vj)
+        q, qd = self._q_list, self._qd_list
+        applied = self._actuators.step_list(cmd_list, q[3:], qd[3:])
         p.setJointMotorControlArray(self._body, self._actuated, p.TORQUE_CONTROL,
-                                    forces=applied.tolist(), physicsClientId=cid)
+                                    forces=applied, physicsClientId=cid)
         if self._push_steps > 0:
-            trunk_pos = [float(self._q_all[0]), 0.0, float(self._q_all[1])]  # trunk CoM
+            trunk_pos = [q[0], 0.0, q[1]]  # trunk CoM = trunk frame origin
             p.applyExternalForce(self._body, self._trunk_link, self._push_force.tolist(),
                                  trunk_pos, p.WORLD_FRAME, physicsClientId=cid)
             p.applyExternalTorque(self._body, self._trunk_link, self._push_torque.tolist(),
                                   p.WORLD_FRAME, physicsClientId=cid)
             self._push_steps -= 1
         p.stepSimulation(physicsClientId=cid)
-        self.time += self.time_step
+        self._steps += 1
+        self.time = self._steps * self.time_step
         self._obs = self._build_observation()
         return self._obs
 
@@ -344,24 +348,30 @@ class BipedPlant:
 
     # ------------------------------------------------------------ observation
     def _build_observation(self) -> Observation:
+        # Plain floats on the hot path (numpy's per-call overhead dominates for
+        # 3-vectors); arrays only for the returned readings.
         p, cid, cfg = self._p, self._client, self.config
         states = p.getJointStates(self._body, self._all_joints, physicsClientId=cid)
-        q = np.array([s[0] for s in states])
-        qd = np.array([s[1] for s in states])
-        self._q_all, self._qd_all = q, qd
-        self._joint_pos = q[3:]
-        self._joint_vel = qd[3:]
+        q = [st[0] for st in states]
+        qd = [st[1] for st in states]
+        self._q_list, self._qd_list = q, qd
         links = p.getLinkStates(self._body, self._state_links, computeLinkVelocity=1,
                                 physicsClientId=cid)
         # Link CoM positions / velocities (PyBullet truth) -> whole-robot CoM.
-        com = self._mass_fraction @ np.array([ls[0] for ls in links])
-        com_v = self._mass_fraction @ np.array([ls[6] for ls in links])
+        cx = cy = cz = vx_c = vy_c = vz_c = 0.0
+        for f, ls in zip(self._mass_fraction_list, links):
+            pos, vel = ls[0], ls[6]
+            cx += f * pos[0]
+            cy += f * pos[1]
+            cz += f * pos[2]
+            vx_c += f * vel[0]
+            vy_c += f * vel[1]
+            vz_c += f * vel[2]
         trunk = links[0]
-        pitch = float(q[2])
+        pitch = q[2]
         c, s = math.cos(pitch), math.sin(pitch)
         # Planar: the trunk rotates about +y only, R = R_y(pitch); body = R^T world.
         wx, wy, wz = trunk[7]
-        omega_body = np.array([c * wx - s * wz, wy, s * wx + c * wz])
         vx, vy, vz = trunk[6]
         prev = self._prev_trunk_velocity
         if prev is None:
@@ -371,15 +381,11 @@ class BipedPlant:
             ax, ay, az = (vx - prev[0]) * inv, (vy - prev[1]) * inv, (vz - prev[2]) * inv
         self._prev_trunk_velocity = (vx, vy, vz)
         az += cfg.gravity
-        specific = np.array([c * ax - s * az, ay, s * ax + c * az])
         # Foot centres: shank frame origin (knee) + l2 along the shank's -z.
         l2 = cfg.shank_length
         phi_l = pitch + q[3] + q[4]
         phi_r = pitch + q[5] + q[6]
         kl, kr = links[2][4], links[4][4]
-        foot = np.array([0.5 * (kl[0] + kr[0]) - 0.5 * l2 * (math.sin(phi_l) + math.sin(phi_r)),
-                         0.5 * (kl[1] + kr[1]),
-                         0.5 * (kl[2] + kr[2]) - 0.5 * l2 * (math.cos(phi_l) + math.cos(phi_r))])
         fx = fy = fz = 0.0
         foot_contact = False
         bad_contact = False
@@ -403,14 +409,20 @@ class BipedPlant:
         if (abs(pitch) > cfg.fall_pitch_limit or bad_contact
                 or self._airborne_time > cfg.fall_airborne_time):
             self._fallen = True
-        effort = self._actuators.measured_torque(self._joint_pos, self._joint_vel)
+        qj, vj = q[3:], qd[3:]
+        effort = self._actuators.measured_torque(qj, vj)
         return Observation(
             time=self.time,
-            joints=JointReading(self.joint_names, self._joint_pos.copy(),
-                                self._joint_vel.copy(), effort),
-            imu=ImuReading(np.array(trunk[5]), omega_body, specific),
-            truth=GroundTruth(com, com_v, foot, pitch, float(qd[2]),
-                              np.array([fx, fy, fz]), self._fallen))
+            joints=JointReading(self.joint_names, np.array(qj), np.array(vj), effort),
+            imu=ImuReading(np.array(trunk[5]),
+                           np.array([c * wx - s * wz, wy, s * wx + c * wz]),
+                           np.array([c * ax - s * az, ay, s * ax + c * az])),
+            truth=GroundTruth(
+                np.array([cx, cy, cz]), np.array([vx_c, vy_c, vz_c]),
+                np.array([0.5 * (kl[0] + kr[0] - l2 * (math.sin(phi_l) + math.sin(phi_r))),
+                          0.5 * (kl[1] + kr[1]),
+                          0.5 * (kl[2] + kr[2] - l2 * (math.cos(phi_l) + math.cos(phi_r)))]),
+                pitch, qd[2], np.array([fx, fy, fz]), self._fallen))
 
     # ----------------------------------------------------------- disturbances
     def apply_push(self, force_world, torque_world, duration) -> None:
@@ -457,11 +469,12 @@ class BipedPlant:
         dxd = _finite_scalar('delta_x_dot', delta_x_dot)
         dtd = _finite_scalar('delta_theta_dot', delta_theta_dot)
         try:
-            dqd = kinematics.solve_velocity(self.config, self._q_all, np.array([dxd, 0.0]), dtd)
+            dqd = kinematics.solve_velocity(self.config, np.array(self._q_list),
+                                            np.array([dxd, 0.0]), dtd)
         except kinematics.KinematicsError as exc:
             raise PlantInputError(f'cannot apply impulse: {exc}') from exc
-        qd = self._qd_all + dqd
-        self._set_state(self._q_all, qd)
+        qd = np.array(self._qd_list) + dqd
+        self._set_state(self._q_list, qd)
         self._actuators.motor_velocity = self._actuators.motor_velocity + dqd[3:]
         prev = self._prev_trunk_velocity
         self._obs = self._build_observation()
@@ -483,7 +496,7 @@ class BipedPlant:
             if not isinstance(value, (int, np.integer)) or not 8 <= value <= 4096:
                 raise PlantInputError(f'{name} must be an integer in [8, 4096], got {value!r}')
         p, cid = self._p, self._client
-        target = [float(self._q_all[0]), 0.0, 0.3]
+        target = [self._q_list[0], 0.0, 0.3]
         view = p.computeViewMatrix(cameraEyePosition=[target[0], 1.6, 0.35],
                                    cameraTargetPosition=target, cameraUpVector=[0, 0, 1],
                                    physicsClientId=cid)

@@ -61,6 +61,10 @@ class ActuatorBank:
     """
     A set of joint actuators (SEA or ideal) stepped together.
 
+    The per-step work is done on plain Python floats: for four joints that is
+    several times faster than numpy's per-call overhead (the plant must run
+    at >= 20x real time).
+
     Parameters
     ----------
     params : sequence of SeaParams
@@ -81,25 +85,52 @@ class ActuatorBank:
         self.mode = mode
         self.time_step = float(time_step)
         n = len(self.params)
+        self._n = n
         self.torque_limit = np.array([p.torque_limit for p in self.params])  # [N m]
         self.motor_torque_limit = np.array([p.motor_torque_limit for p in self.params])
         self.stiffness = np.array([p.stiffness for p in self.params])  # [N m/rad]
         self.damping = np.array([p.damping for p in self.params])  # [N m s/rad]
-        self.kp = np.array([p.kp for p in self.params])
-        self.kd = np.array([p.kd for p in self.params])  # [s]
-        # Rows map [delta, delta_dot, w] to [delta(dt), delta_dot(dt), mean tau_s].
-        self._coef_cl = np.empty((n, 3, 3))
-        self._coef_ol = np.empty((n, 3, 3))
-        for i, p in enumerate(self.params):
-            for coef, (a, b) in zip((self._coef_cl, self._coef_ol), _loop_matrices(p)):
+        # Rows map [delta, delta_dot, w] to [delta(dt), delta_dot(dt), mean tau_s];
+        # w = tau_ref (closed loop) or the saturated motor torque (open loop).
+        self._coef = []
+        for p in self.params:
+            rows = []
+            for a, b in _loop_matrices(p):
                 phi, avg = _zoh_matrices(a, b, self.time_step)
-                coef[i, :2] = phi[:2]
-                coef[i, 2] = p.stiffness * avg[0] + p.damping * avg[1]
-        self._aug = np.zeros((n, 3, 1))
-        self.motor_position = np.zeros(n)  # [rad] q_m
-        self.motor_velocity = np.zeros(n)  # [rad/s]
-        self.last_applied = np.zeros(n)  # [N m] torque applied over the last step
-        self.last_motor_torque = np.zeros(n)  # [N m] u at the start of the last step
+                tau_row = p.stiffness * avg[0] + p.damping * avg[1]
+                rows.append(tuple(float(v) for v in
+                                  (*phi[0], *phi[1], *tau_row)))
+            self._coef.append((p.torque_limit, p.motor_torque_limit, p.stiffness,
+                               p.damping, 1.0 + p.kp, p.kp * p.stiffness,
+                               p.kd * p.stiffness, rows[0], rows[1]))
+        self._qm = [0.0] * n  # [rad] motor positions q_m
+        self._vm = [0.0] * n  # [rad/s]
+        self._applied = [0.0] * n  # [N m] torque applied over the last step
+        self._u = [0.0] * n  # [N m] motor torque over the last step
+
+    @property
+    def motor_position(self) -> np.ndarray:
+        """Motor positions q_m (joint side) [rad]."""
+        return np.array(self._qm)
+
+    @property
+    def motor_velocity(self) -> np.ndarray:
+        """Motor velocities [rad/s]."""
+        return np.array(self._vm)
+
+    @motor_velocity.setter
+    def motor_velocity(self, value) -> None:
+        self._vm = [float(v) for v in value]
+
+    @property
+    def last_applied(self) -> np.ndarray:
+        """Joint torque applied over the last step [N m]."""
+        return np.array(self._applied)
+
+    @property
+    def last_motor_torque(self) -> np.ndarray:
+        """Motor torque u (after saturation) over the last step [N m]."""
+        return np.array(self._u)
 
     def reset(self, joint_position, joint_velocity, preload_torque=None) -> None:
         """
@@ -108,21 +139,19 @@ class ActuatorBank:
         ``delta = preload / k``, ``delta' = 0``; in ideal mode the preload is
         only remembered as the last applied torque.
         """
-        qj = np.asarray(joint_position, dtype=float)
-        vj = np.asarray(joint_velocity, dtype=float)
-        pre = np.zeros_like(qj) if preload_torque is None else np.asarray(
-            preload_torque, dtype=float)
-        self.motor_position = qj + pre / self.stiffness
-        self.motor_velocity = vj.copy()
-        self.last_applied = pre.copy()
-        self.last_motor_torque = pre.copy()
+        qj = [float(v) for v in joint_position]
+        vj = [float(v) for v in joint_velocity]
+        pre = [0.0] * self._n if preload_torque is None else [float(v) for v in preload_torque]
+        self._qm = [q + t / c[2] for q, t, c in zip(qj, pre, self._coef)]
+        self._vm = vj
+        self._applied = list(pre)
+        self._u = list(pre)
 
-    def reference(self, command: np.ndarray) -> np.ndarray:
+    def reference(self, command) -> np.ndarray:
         """Torque reference tau_ref = clip(command, +-torque_limit) [N m]."""
         return np.clip(command, -self.torque_limit, self.torque_limit)
 
-    def step(self, command: np.ndarray, joint_position: np.ndarray,
-             joint_velocity: np.ndarray) -> np.ndarray:
+    def step(self, command, joint_position, joint_velocity) -> np.ndarray:
         """
         Advance the actuators by one step; return the joint torque to apply [N m].
 
@@ -130,42 +159,52 @@ class ActuatorBank:
         the clipped command (ideal). ``joint_position``/``joint_velocity`` are
         the link-side joint states at the start of the step.
         """
-        ref = self.reference(command)
-        if self.mode == 'ideal':
-            self.last_applied = ref
-            self.last_motor_torque = ref
-            return ref
-        k = self.stiffness
-        aug = self._aug
-        delta = self.motor_position - joint_position
-        delta_dot = self.motor_velocity - joint_velocity
-        u = ref + self.kp * (ref - k * delta) - self.kd * k * delta_dot
-        aug[:, 0, 0] = delta
-        aug[:, 1, 0] = delta_dot
-        sat = np.abs(u) > self.motor_torque_limit
-        if sat.any():
-            u = np.clip(u, -self.motor_torque_limit, self.motor_torque_limit)
-            aug[:, 2, 0] = np.where(sat, u, ref)
-            coef = np.where(sat[:, None, None], self._coef_ol, self._coef_cl)
-        else:
-            aug[:, 2, 0] = ref
-            coef = self._coef_cl
-        out = (coef @ aug)[:, :, 0]
+        return np.array(self.step_list(command, joint_position, joint_velocity))
+
+    def step_list(self, command, joint_position, joint_velocity) -> list:
+        """Do the same as :meth:`step`, returning a list of floats (the fast path)."""
         dt = self.time_step
-        self.motor_position = joint_position + joint_velocity * dt + out[:, 0]
-        self.motor_velocity = joint_velocity + out[:, 1]
-        applied = out[:, 2]
-        self.last_applied = applied
-        self.last_motor_torque = u
+        applied = []
+        motor = []
+        if self.mode == 'ideal':
+            for cmd, c in zip(command, self._coef):
+                lim = c[0]
+                ref = lim if cmd > lim else (-lim if cmd < -lim else float(cmd))
+                applied.append(ref)
+            self._applied = applied
+            self._u = list(applied)
+            return applied
+        qm_new, vm_new = [], []
+        for i, c in enumerate(self._coef):
+            lim, umax, k, _, one_kp, kp_k, kd_k, row_cl, row_ol = c
+            cmd = command[i]
+            ref = lim if cmd > lim else (-lim if cmd < -lim else float(cmd))
+            qj = joint_position[i]
+            vj = joint_velocity[i]
+            d = self._qm[i] - qj
+            dd = self._vm[i] - vj
+            u = one_kp * ref - kp_k * d - kd_k * dd
+            if u > umax or u < -umax:
+                u = umax if u > 0.0 else -umax
+                w, r = u, row_ol
+            else:
+                w, r = ref, row_cl
+            qm_new.append(qj + vj * dt + r[0] * d + r[1] * dd + r[2] * w)
+            vm_new.append(vj + r[3] * d + r[4] * dd + r[5] * w)
+            applied.append(r[6] * d + r[7] * dd + r[8] * w)
+            motor.append(u)
+        self._qm, self._vm = qm_new, vm_new
+        self._applied = applied
+        self._u = motor
         return applied
 
-    def measured_torque(self, joint_position: np.ndarray,
-                        joint_velocity: np.ndarray) -> np.ndarray:
-        """Spring torque now, ``k delta + d delta'`` [N m] (ideal: last applied)."""
+    def measured_torque(self, joint_position, joint_velocity) -> np.ndarray:
+        """Return the spring torque now, ``k delta + d delta'`` [N m] (ideal: last applied)."""
         if self.mode == 'ideal':
-            return self.last_applied.copy()
-        return (self.stiffness * (self.motor_position - joint_position)
-                + self.damping * (self.motor_velocity - joint_velocity))
+            return np.array(self._applied)
+        return np.array([c[2] * (qm - q) + c[3] * (vm - v) for c, qm, vm, q, v in
+                         zip(self._coef, self._qm, self._vm, joint_position,
+                             joint_velocity)])
 
 
 @dataclass(frozen=True)
