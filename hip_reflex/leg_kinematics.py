@@ -110,9 +110,17 @@ def com_jacobian(model: RobotModel, theta: float, q_hip: float,
 
 
 def com_state(model: RobotModel, theta: float, theta_dot: float, q_hip: float,
-              q_knee: float, qd_hip: float, qd_knee: float) -> CoMState:
+              q_knee: float, qd_hip: float, qd_knee: float,
+              rolling_foot: bool = False) -> CoMState:
     """
     Return the whole-robot CoM position and velocity relative to the foot centre.
+
+    With ``rolling_foot`` the returned ``x_dot`` is instead the CoM's *world*
+    horizontal velocity for a foot sphere rolling without slipping: the foot
+    centre then moves at ``r phi2_dot`` (``r`` the foot radius), so
+    ``x_dot_world = d(x)/dt + r (theta_dot + qd_hip + qd_knee)``.  That is the
+    velocity in Newton's law ``M x_ddot = F_x`` (and in the capture point);
+    ``z_dot`` is unchanged (the foot centre stays at height ``r``).
 
     Parameters
     ----------
@@ -124,6 +132,8 @@ def com_state(model: RobotModel, theta: float, theta_dot: float, q_hip: float,
         Hip and knee angles [rad] (average of the legs).
     qd_hip, qd_knee : float
         Their rates [rad/s].
+    rolling_foot : bool
+        Return the world CoM velocity of a rolling foot sphere as ``x_dot``.
 
     """
     big_l1, big_l2 = effective_lengths(model)
@@ -134,7 +144,10 @@ def com_state(model: RobotModel, theta: float, theta_dot: float, q_hip: float,
     x = big_l1 * math.sin(phi1) + s2
     z = big_l1 * math.cos(phi1) + c2
     rate1 = theta_dot + qd_hip
-    return CoMState(x, z, z * rate1 + c2 * qd_knee, -x * rate1 - s2 * qd_knee)
+    x_dot = z * rate1 + c2 * qd_knee
+    if rolling_foot:
+        x_dot += model.foot_radius * (rate1 + qd_knee)
+    return CoMState(x, z, x_dot, -x * rate1 - s2 * qd_knee)
 
 
 def com_height_above_ground(model: RobotModel, z_relative_to_foot: float) -> float:

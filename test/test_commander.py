@@ -368,3 +368,6 @@ def test_sim_small_push_and_trunk_pitch_recovered(name, reset, impulse, case):
     end = start + modes[start:].index(Mode.STANDING)
     assert all(m is Mode.STANDING for m in modes[end:])
     assert recovered_at(log) is not None and recovered_at(log) < 3.0
+    # The estimated x_dot is the world CoM velocity (rolling foot), as in the ground truth.
+    errors = [state.x_dot - truth.com_velocity_world[0] for _, _, _, truth, state in log]
+    assert float(np.sqrt(np.mean(np.square(errors)))) < 5e-4  # without the rolling term ~2e-3

@@ -46,7 +46,7 @@ def test_estimate_matches_kinematics():
                                     (0.0, 0.0, 9.81)))
     assert est.update_joints(joints(2.001, q_hip, q_knee, 0.4, -0.7))
     state = est.state
-    com = lk.com_state(MODEL, 0.1, 0.5, q_hip, q_knee, 0.4, -0.7)
+    com = lk.com_state(MODEL, 0.1, 0.5, q_hip, q_knee, 0.4, -0.7, rolling_foot=True)
     assert state.theta == pytest.approx(0.1, abs=1e-12)
     assert state.theta_dot == 0.5
     assert state.x == pytest.approx(0.0, abs=1e-12)
@@ -56,6 +56,19 @@ def test_estimate_matches_kinematics():
     assert (state.q_hip, state.q_knee) == pytest.approx((q_hip, q_knee))
     assert (state.stamp, state.joint_stamp, state.imu_stamp) == (2.001, 2.001, 2.0)
     assert state.oldest_stamp == 2.0
+
+
+def test_rolling_foot_option():
+    q_hip, q_knee = lk.standing_pose(MODEL)
+    rates = (0.5, 0.4, -0.7)  # theta_dot, qd_hip, qd_knee
+    values = {}
+    for rolling in (True, False):
+        est = Estimator(MODEL, EstimatorConfig(rolling_foot=rolling))
+        assert est.update_imu(ImuSample(0.0, pitch_quaternion(0.0), (0.0, rates[0], 0.0)))
+        assert est.update_joints(JointSample(0.0, NAMES, (q_hip, q_knee, q_hip, q_knee),
+                                             (rates[1], rates[2], rates[1], rates[2])))
+        values[rolling] = est.state.x_dot
+    assert values[True] - values[False] == pytest.approx(MODEL.foot_radius * sum(rates))
 
 
 def test_lipfm_state():
@@ -130,7 +143,7 @@ def test_legs_are_averaged():
     est = ready_estimator()
     sample = JointSample(1.0, NAMES, (-0.5, 1.0, -0.7, 1.4), (0.2, 0.0, 0.4, 1.0))
     assert est.update_joints(sample)
-    expected = lk.com_state(MODEL, 0.0, 0.0, -0.6, 1.2, 0.3, 0.5)
+    expected = lk.com_state(MODEL, 0.0, 0.0, -0.6, 1.2, 0.3, 0.5, rolling_foot=True)
     assert est.state.q_hip == pytest.approx(-0.6) and est.state.q_knee == pytest.approx(1.2)
     assert est.state.x_dot == pytest.approx(expected.x_dot)
 
@@ -246,7 +259,7 @@ def test_wrong_argument_types_raise():
 
 @pytest.mark.parametrize('field, value', [
     ('quaternion_tolerance', 0.0), ('max_abs_rate', math.inf), ('future_tolerance', -1.0),
-    ('max_abs_position', math.nan)])
+    ('max_abs_position', math.nan), ('rolling_foot', 1)])
 def test_config_validation(field, value):
     with pytest.raises(ValueError, match=field):
         EstimatorConfig(**{field: value})

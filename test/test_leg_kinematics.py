@@ -71,6 +71,22 @@ def test_velocity_matches_finite_differences(theta, q_hip, q_knee, td, qdh, qdk)
 
 
 @settings(max_examples=100, deadline=None)
+@given(angle, angle, st.floats(0.0, 2.5), rate, rate, rate)
+def test_rolling_foot_world_velocity(theta, q_hip, q_knee, td, qdh, qdk):
+    """World CoM velocity when the foot sphere rolls: foot centre x = r * phi_shank + c."""
+    state = lk.com_state(MODEL, theta, td, q_hip, q_knee, qdh, qdk, rolling_foot=True)
+    h = 1e-6
+
+    def com_world_x(eps):
+        th, qh, qk = theta + eps * td, q_hip + eps * qdh, q_knee + eps * qdk
+        rel, _, _ = independent_com(MODEL, th, qh, qk)
+        return rel[0] + MODEL.foot_radius * (th + qh + qk)
+    assert state.x_dot == pytest.approx((com_world_x(h) - com_world_x(-h)) / (2 * h), abs=1e-6)
+    plain = lk.com_state(MODEL, theta, td, q_hip, q_knee, qdh, qdk)
+    assert (state.x, state.z, state.z_dot) == (plain.x, plain.z, plain.z_dot)
+
+
+@settings(max_examples=100, deadline=None)
 @given(angle, angle, st.floats(0.0, 2.5))
 def test_jacobian_matches_finite_differences(theta, q_hip, q_knee):
     jac = np.array(lk.com_jacobian(MODEL, theta, q_hip, q_knee))
