@@ -234,3 +234,55 @@ def test_pure_torque_push_spins_the_trunk_by_tau_dt_over_j():
             obs = p.step(u)
         assert obs.truth.trunk_pitch_rate == pytest.approx(16.0 * 0.05 / 1.6, rel=1e-3)
         assert obs.truth.trunk_pitch == pytest.approx(0.5 * 10.0 * 0.05 ** 2, rel=0.03)
+
+
+def test_accelerometer_in_the_tilted_trunk_frame():
+    """Standing still with the trunk pitched: f_body = R^T (0, 0, g) = g (-sin, 0, cos)."""
+    with BipedPlant(SimConfig(actuator_mode='ideal')) as p:
+        theta = 0.5
+        p.reset(theta=theta)
+        for _ in range(30):
+            obs = p.step(p.standing_efforts)
+        th = obs.truth.trunk_pitch
+        assert th == pytest.approx(theta, abs=1e-3)
+        g = p.config.gravity
+        np.testing.assert_allclose(obs.imu.linear_acceleration_body,
+                                   [-g * math.sin(th), 0.0, g * math.cos(th)], atol=0.1)
+
+
+def test_friction_bounds_the_horizontal_ground_force():
+    """
+    A shove on a slippery floor makes the feet slide; |F_x| never exceeds mu F_z.
+
+    With free hips the legs pass little horizontal force (about 0.03-0.05 F_z
+    for this shove), so mu is lowered to 0.02 to reach the friction limit
+    (pyramid friction is exact for planar motion).
+    """
+    with BipedPlant(SimConfig(actuator_mode='ideal', ground_friction=0.02)) as p:
+        p.reset()
+        u = p.standing_efforts
+        p.apply_push([600.0, 0.0, 0.0], [0.0, 0.0, 0.0], 0.03)
+        ratios = []
+        foot0 = p.observe().truth.foot_position_world[0]
+        for _ in range(30):
+            obs = p.step(u)
+            f = obs.truth.foot_contact_force_world
+            if f[2] > 10.0:
+                ratios.append(abs(f[0]) / f[2])
+        mu = p.config.ground_friction
+        assert max(ratios) <= mu + 1e-6
+        assert max(ratios) > 0.95 * mu  # it did saturate (sliding)
+        assert abs(obs.truth.foot_position_world[0] - foot0) > 1e-3  # slid
+
+
+def test_fallen_is_latched_until_reset():
+    with BipedPlant(SimConfig(actuator_mode='ideal')) as p:
+        p.reset(theta=1.3, theta_dot=3.0)
+        for _ in range(200):
+            obs = p.step([0.0, 0.0, 0.0, 0.0])
+            if obs.truth.fallen:
+                break
+        assert obs.truth.fallen
+        for _ in range(5):
+            assert p.step([0.0, 0.0, 0.0, 0.0]).truth.fallen
+        assert not p.reset().truth.fallen
