@@ -22,13 +22,23 @@ and its velocity through the Jacobian with respect to (theta, q_hip, q_knee)::
     x_dot = z (theta_dot + qd_hip) + L2 cos(phi2) qd_knee
     z_dot = -x (theta_dot + qd_hip) - L2 sin(phi2) qd_knee
 
-All functions are plain ``math`` on floats (fast for a 1 kHz tick).
+The functions use plain ``math`` on floats (fast for a 1 kHz tick); given
+numpy arrays for the angles (or rates) they broadcast with numpy instead.
 """
 
 import math
 from typing import NamedTuple, Tuple
 
 from hip_reflex.robot_model import RobotModel
+import numpy as np
+
+
+def _trig(*values):
+    """Return (sin, cos) of math for scalars, of numpy if any value is an array."""
+    for value in values:
+        if isinstance(value, np.ndarray):
+            return np.sin, np.cos
+    return math.sin, math.cos
 
 
 class CoMState(NamedTuple):
@@ -70,23 +80,25 @@ def leg_points(model: RobotModel, theta: float, q_hip: float, q_knee: float) -> 
     ``knee = hip + l1 (-sin phi1, -cos phi1)``,
     ``foot = knee + l2 (-sin phi2, -cos phi2)``.
     """
+    sin, cos = _trig(theta, q_hip, q_knee)
     phi1 = theta + q_hip
     phi2 = phi1 + q_knee
-    knee_x = -model.thigh_length * math.sin(phi1)
-    knee_z = -model.thigh_length * math.cos(phi1)
+    knee_x = -model.thigh_length * sin(phi1)
+    knee_z = -model.thigh_length * cos(phi1)
     return LegPoints(knee_x, knee_z,
-                     knee_x - model.shank_length * math.sin(phi2),
-                     knee_z - model.shank_length * math.cos(phi2))
+                     knee_x - model.shank_length * sin(phi2),
+                     knee_z - model.shank_length * cos(phi2))
 
 
 def com_position(model: RobotModel, theta: float, q_hip: float,
                  q_knee: float) -> Tuple[float, float]:
     """Return the whole-robot CoM (x, z) relative to the foot centre [m]."""
+    sin, cos = _trig(theta, q_hip, q_knee)
     big_l1, big_l2 = effective_lengths(model)
     phi1 = theta + q_hip
     phi2 = phi1 + q_knee
-    return (big_l1 * math.sin(phi1) + big_l2 * math.sin(phi2),
-            big_l1 * math.cos(phi1) + big_l2 * math.cos(phi2))
+    return (big_l1 * sin(phi1) + big_l2 * sin(phi2),
+            big_l1 * cos(phi1) + big_l2 * cos(phi2))
 
 
 def com_jacobian(model: RobotModel, theta: float, q_hip: float,
@@ -99,13 +111,14 @@ def com_jacobian(model: RobotModel, theta: float, q_hip: float,
     ((dx/dtheta, dx/dq_hip, dx/dq_knee), (dz/dtheta, dz/dq_hip, dz/dq_knee))
 
     """
+    sin, cos = _trig(theta, q_hip, q_knee)
     big_l1, big_l2 = effective_lengths(model)
     phi1 = theta + q_hip
     phi2 = phi1 + q_knee
-    s2 = big_l2 * math.sin(phi2)
-    c2 = big_l2 * math.cos(phi2)
-    x = big_l1 * math.sin(phi1) + s2
-    z = big_l1 * math.cos(phi1) + c2
+    s2 = big_l2 * sin(phi2)
+    c2 = big_l2 * cos(phi2)
+    x = big_l1 * sin(phi1) + s2
+    z = big_l1 * cos(phi1) + c2
     return (z, z, c2), (-x, -x, -s2)
 
 
@@ -136,13 +149,14 @@ def com_state(model: RobotModel, theta: float, theta_dot: float, q_hip: float,
         Return the world CoM velocity of a rolling foot sphere as ``x_dot``.
 
     """
+    sin, cos = _trig(theta, theta_dot, q_hip, q_knee, qd_hip, qd_knee)
     big_l1, big_l2 = effective_lengths(model)
     phi1 = theta + q_hip
     phi2 = phi1 + q_knee
-    s2 = big_l2 * math.sin(phi2)
-    c2 = big_l2 * math.cos(phi2)
-    x = big_l1 * math.sin(phi1) + s2
-    z = big_l1 * math.cos(phi1) + c2
+    s2 = big_l2 * sin(phi2)
+    c2 = big_l2 * cos(phi2)
+    x = big_l1 * sin(phi1) + s2
+    z = big_l1 * cos(phi1) + c2
     rate1 = theta_dot + qd_hip
     x_dot = z * rate1 + c2 * qd_knee
     if rolling_foot:

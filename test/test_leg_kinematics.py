@@ -130,3 +130,19 @@ def test_effective_lengths_closed_form():
     big_l1, big_l2 = lk.effective_lengths(MODEL)
     assert big_l1 == pytest.approx(0.25 - 2 * (0.225 + 0.45) * 0.25 / 21.8)
     assert big_l2 == pytest.approx(0.25 - 2 * 0.225 * 0.25 / 21.8)
+
+
+def test_vectorised_inputs_match_scalar_calls():
+    rng = np.random.default_rng(11)
+    theta, q_hip, q_knee, td, qdh, qdk = (rng.uniform(-1.0, 1.0, 50) for _ in range(6))
+    pos = lk.com_position(MODEL, theta, q_hip, q_knee)
+    state = lk.com_state(MODEL, theta, td, q_hip, q_knee, qdh, qdk, rolling_foot=True)
+    pts = lk.leg_points(MODEL, theta, q_hip, q_knee)
+    for i in range(50):
+        scalar = lk.com_state(MODEL, float(theta[i]), float(td[i]), float(q_hip[i]),
+                              float(q_knee[i]), float(qdh[i]), float(qdk[i]), rolling_foot=True)
+        assert (pos[0][i], pos[1][i]) == pytest.approx((scalar.x, scalar.z), abs=1e-15)
+        assert tuple(v[i] for v in state) == pytest.approx(tuple(scalar), abs=1e-15)
+        one = lk.leg_points(MODEL, float(theta[i]), float(q_hip[i]), float(q_knee[i]))
+        assert tuple(v[i] for v in pts) == pytest.approx(tuple(one), abs=1e-15)
+    assert isinstance(lk.com_position(MODEL, 0.1, 0.2, 0.3)[0], float)
