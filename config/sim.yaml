@@ -49,6 +49,7 @@ sim_bridge:
     push_duration: 0.1            # [s] sim time a /push wrench acts
     real_time_factor: 1.0         # [-] realtime mode pacing target
     max_catch_up_steps: 20        # [steps] realtime: most steps per timer callback when late
+    control_period_steps: 1       # [steps] physics steps per published state / lockstep command
     diagnostics_period: 0.5       # [s] wall, /diagnostics period
     gui: false                    # PyBullet GUI instead of headless DIRECT
     imu_frame_id: imu_link

@@ -83,6 +83,11 @@ BRIDGE_PARAMETERS: Tuple[ParameterSpec, ...] = (
                   'Realtime mode: most physics steps taken in one timer callback when '
                   'behind; the rest is dropped [steps]',
                   minimum=1, maximum=1000),
+    ParameterSpec('control_period_steps', 1,
+                  'Physics steps per control period [steps]: the state topics are published '
+                  'once per period, and in lockstep each command (or timeout) advances one '
+                  'period; 1 = publish and exchange commands at the physics rate',
+                  minimum=1, maximum=100),
     ParameterSpec('diagnostics_period', 0.5,
                   'Period of /diagnostics [s, wall clock]', minimum=0.01, maximum=60.0),
     ParameterSpec('imu_frame_id', 'imu_link', 'frame_id of /imu/data (IMU at the trunk CoM)'),
@@ -198,6 +203,7 @@ class BridgeConfig:
     push_duration: float = 0.1  # [s] simulation time
     real_time_factor: float = 1.0  # [-]
     max_catch_up_steps: int = 20  # [steps]
+    control_period_steps: int = 1  # [steps]
     diagnostics_period: float = 0.5  # [s] wall clock
     imu_frame_id: str = 'imu_link'
     world_frame_id: str = 'world'

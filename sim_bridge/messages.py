@@ -49,8 +49,8 @@ def clock_message(stamp: Time) -> Clock:
     return Clock(clock=stamp)
 
 
-def joint_state_message(joints, stamp: Time, names: Optional[Sequence[str]] = None
-                        ) -> JointState:
+def joint_state_message(joints, stamp: Time, names: Optional[Sequence[str]] = None,
+                        out: Optional[JointState] = None) -> JointState:
     """
     Convert a ``JointReading`` into ``sensor_msgs/JointState``.
 
@@ -64,6 +64,9 @@ def joint_state_message(joints, stamp: Time, names: Optional[Sequence[str]] = No
     names : sequence of str, optional
         Joint names to publish (default: ``joints.names``); must have one
         entry per joint.
+    out : sensor_msgs.msg.JointState, optional
+        A message to fill in place and return (the bridge reuses one per topic:
+        building a message costs more than filling it).
 
     Returns
     -------
@@ -75,20 +78,21 @@ def joint_state_message(joints, stamp: Time, names: Optional[Sequence[str]] = No
         If the arrays and names disagree in length.
 
     """
-    names = tuple(joints.names if names is None else names)
-    position = np.asarray(joints.position, dtype=float).reshape(-1)
-    velocity = np.asarray(joints.velocity, dtype=float).reshape(-1)
-    effort = np.asarray(joints.effort, dtype=float).reshape(-1)
+    names = list(joints.names if names is None else names)
+    position = _floats(joints.position, 'position')
+    velocity = _floats(joints.velocity, 'velocity')
+    effort = _floats(joints.effort, 'effort')
     for label, values in (('position', position), ('velocity', velocity), ('effort', effort)):
-        if values.size != len(names):
+        if len(values) != len(names):
             raise MessageConversionError(
-                f'joint {label} has {values.size} values for {len(names)} names {names!r}')
-    msg = JointState()
+                f'joint {label} has {len(values)} values for {len(names)} names {names!r}')
+    msg = JointState() if out is None else out
     msg.header.stamp = stamp
-    msg.name = list(names)
-    msg.position = position.tolist()
-    msg.velocity = velocity.tolist()
-    msg.effort = effort.tolist()
+    if list(msg.name) != names:
+        msg.name = names
+    msg.position = position
+    msg.velocity = velocity
+    msg.effort = effort
     return msg
 
 
@@ -129,7 +133,8 @@ class ImuVariances:
 
 
 def imu_message(imu, stamp: Time, frame_id: str,
-                variances: ImuVariances = ImuVariances()) -> Imu:
+                variances: ImuVariances = ImuVariances(),
+                out: Optional[Imu] = None) -> Imu:
     """
     Convert an ``ImuReading`` into ``sensor_msgs/Imu``.
 
@@ -145,6 +150,8 @@ def imu_message(imu, stamp: Time, frame_id: str,
         The IMU frame (``imu_link`` by default in the bridge).
     variances : ImuVariances
         Diagonal covariances to report.
+    out : sensor_msgs.msg.Imu, optional
+        A message to fill in place and return.
 
     Returns
     -------
@@ -153,25 +160,24 @@ def imu_message(imu, stamp: Time, frame_id: str,
     Raises
     ------
     MessageConversionError
-        If a vector has the wrong length or the quaternion is not unit length.
+        If a vector has the wrong length or a non-finite value, or the
+        quaternion is not of unit length.
 
     """
     quat = _vector(imu.orientation_xyzw, 4, 'orientation_xyzw')
-    norm = float(np.linalg.norm(quat))
+    norm = math.sqrt(sum(v * v for v in quat))
     if abs(norm - 1.0) > 1e-6:
         raise MessageConversionError(
-            f'orientation_xyzw {quat.tolist()!r} is not a unit quaternion (norm {norm})')
+            f'orientation_xyzw {quat!r} is not a unit quaternion (norm {norm})')
     omega = _vector(imu.angular_velocity_body, 3, 'angular_velocity_body')
     accel = _vector(imu.linear_acceleration_body, 3, 'linear_acceleration_body')
-    msg = Imu()
+    msg = Imu() if out is None else out
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
-    msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = (
-        float(v) for v in quat)
-    msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = (
-        float(v) for v in omega)
-    msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = (
-        float(v) for v in accel)
+    o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    o.x, o.y, o.z, o.w = quat
+    w.x, w.y, w.z = omega
+    a.x, a.y, a.z = accel
     msg.orientation_covariance = covariance_diagonal(variances.orientation)
     msg.angular_velocity_covariance = covariance_diagonal(variances.angular_velocity)
     msg.linear_acceleration_covariance = covariance_diagonal(variances.linear_acceleration)
@@ -188,7 +194,8 @@ def pitch_quaternion(theta: float) -> Quaternion:
 
 
 def ground_truth_message(truth, stamp: Time, frame_id: str = 'world',
-                         child_frame_id: str = 'com') -> Odometry:
+                         child_frame_id: str = 'com',
+                         out: Optional[Odometry] = None) -> Odometry:
     """
     Convert a ``GroundTruth`` into ``nav_msgs/Odometry``.
 
@@ -199,7 +206,8 @@ def ground_truth_message(truth, stamp: Time, frame_id: str = 'world',
     frame; here it is expressed in the *world* frame (``frame_id``), because
     the evaluation reads the horizontal CoM velocity x_dot directly. For the
     pitch rate both frames agree (planar motion about y). The covariances are
-    zero: this is the simulator's exact state.
+    zero: this is the simulator's exact state. ``out`` is an optional message
+    to fill in place and return.
 
     Raises
     ------
@@ -211,15 +219,14 @@ def ground_truth_message(truth, stamp: Time, frame_id: str = 'world',
     velocity = _vector(truth.com_velocity_world, 3, 'com_velocity_world')
     theta = _scalar(truth.trunk_pitch, 'trunk_pitch')
     theta_dot = _scalar(truth.trunk_pitch_rate, 'trunk_pitch_rate')
-    msg = Odometry()
+    msg = Odometry() if out is None else out
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
     msg.child_frame_id = child_frame_id
-    msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = (
-        float(v) for v in position)
-    msg.pose.pose.orientation = pitch_quaternion(theta)
-    msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.linear.z = (
-        float(v) for v in velocity)
+    p, q, v = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear
+    p.x, p.y, p.z = position
+    q.x, q.y, q.z, q.w = 0.0, math.sin(0.5 * theta), 0.0, math.cos(0.5 * theta)
+    v.x, v.y, v.z = velocity
     msg.twist.twist.angular.y = theta_dot
     return msg
 
@@ -241,13 +248,20 @@ def vector3_values(vector, name: str) -> np.ndarray:
     return values
 
 
-def _vector(values, size: int, name: str) -> np.ndarray:
-    array = np.asarray(values, dtype=float).reshape(-1)
-    if array.size != size:
-        raise MessageConversionError(f'{name} must have {size} values, got {array.size}')
-    if not np.all(np.isfinite(array)):
-        raise MessageConversionError(f'{name} {array.tolist()!r} has non-finite values')
-    return array
+def _floats(values, name: str) -> list:
+    try:
+        return [float(v) for v in (values.tolist() if hasattr(values, 'tolist') else values)]
+    except (TypeError, ValueError) as exc:
+        raise MessageConversionError(f'{name} is not a sequence of numbers: {exc}') from exc
+
+
+def _vector(values, size: int, name: str) -> list:
+    out = _floats(values, name)
+    if len(out) != size:
+        raise MessageConversionError(f'{name} must have {size} values, got {len(out)}')
+    if not all(map(math.isfinite, out)):
+        raise MessageConversionError(f'{name} {out!r} has non-finite values')
+    return out
 
 
 def _scalar(value, name: str) -> float:

@@ -6,16 +6,21 @@ Topics (defaults, all remappable; DESIGN.md 3.2):
 =============================== ============================== =========================
 topic                           type                           direction
 =============================== ============================== =========================
-``/joint_states``               sensor_msgs/JointState         out, every physics step
-``/imu/data``                   sensor_msgs/Imu                out, every physics step
-``/clock``                      rosgraph_msgs/Clock            out, every physics step
-``/sim_bridge/ground_truth``    nav_msgs/Odometry              out, every physics step
+``/joint_states``               sensor_msgs/JointState         out, every control period
+``/imu/data``                   sensor_msgs/Imu                out, every control period
+``/clock``                      rosgraph_msgs/Clock            out, every control period
+``/sim_bridge/ground_truth``    nav_msgs/Odometry              out, every control period
 ``/diagnostics``                diagnostic_msgs/DiagnosticArray out, ``diagnostics_period``
 ``/effort_controller/commands`` std_msgs/Float64MultiArray     in, ``data[i]`` -> joints[i]
 ``/push``                       geometry_msgs/WrenchStamped    in, for ``push_duration``
 ``/sim_bridge/impulse``         geometry_msgs/TwistStamped     in, Δẋ = linear.x, Δθ̇ = angular.y
 ``/sim_bridge/reset``           std_srvs/Trigger               service
 =============================== ============================== =========================
+
+The control period is ``control_period_steps`` physics steps (default 1: the
+state is published at the physics rate). In ``lockstep`` mode every command
+advances one control period, so ``control_period_steps`` > 1 trades the
+exchange rate (one DDS round trip per period) for speed.
 
 QoS: the state topics are published RELIABLE, KEEP_LAST 10, VOLATILE, like
 ros2_control's joint_state_broadcaster and imu_sensor_broadcaster
@@ -163,6 +168,8 @@ class SimBridgeNode(Node):
         self._rtf_meter = RealTimeFactorMeter()
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
 
+        self._joint_msg, self._imu_msg = JointState(), Imu()
+        self._truth_msg, self._clock_msg = Odometry(), ClockMsg()
         self._joint_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
         self._imu_pub = self.create_publisher(Imu, 'imu/data', STATE_QOS)
         self._clock_pub = self.create_publisher(ClockMsg, 'clock', CLOCK_QOS)
@@ -247,25 +254,39 @@ class SimBridgeNode(Node):
         self._filter.command_timeout = self.config.command_timeout
 
     # ------------------------------------------------------------ stepping
-    def _step(self) -> None:
-        """Advance the plant one physics step with the filtered command and publish."""
+    def _step(self) -> bool:
+        """
+        Advance the plant one physics step with the filtered command.
+
+        Publishes the state at the end of each control period
+        (``control_period_steps``); returns True when it did.
+        """
         efforts = self._filter.efforts(self.sim_time)
         self._observation = self._plant.step(efforts)
+        self._unpublished_steps += 1
+        if self._unpublished_steps < self.config.control_period_steps:
+            return False
         self._publish_state()
+        return True
 
     def _publish_state(self) -> None:
+        self._unpublished_steps = 0
         obs = self._observation
         stamp = messages.stamp_from_nanoseconds(self._sim_time_ns)
         cfg = self.config
-        self._clock_pub.publish(messages.clock_message(stamp))
-        self._joint_pub.publish(messages.joint_state_message(obs.joints, stamp, cfg.joints))
+        # One message object per topic, refilled in place (cheaper than building).
+        self._clock_msg.clock = stamp
+        self._clock_pub.publish(self._clock_msg)
+        self._joint_pub.publish(messages.joint_state_message(
+            obs.joints, stamp, cfg.joints, out=self._joint_msg))
         self._imu_pub.publish(messages.imu_message(
             obs.imu, stamp, cfg.imu_frame_id,
             messages.ImuVariances(cfg.imu_orientation_variance,
                                   cfg.imu_angular_velocity_variance,
-                                  cfg.imu_linear_acceleration_variance)))
+                                  cfg.imu_linear_acceleration_variance),
+            out=self._imu_msg))
         self._truth_pub.publish(messages.ground_truth_message(
-            obs.truth, stamp, cfg.world_frame_id, cfg.com_frame_id))
+            obs.truth, stamp, cfg.world_frame_id, cfg.com_frame_id, out=self._truth_msg))
 
     def _on_realtime_tick(self) -> None:
         for _ in range(self._pacer.steps_due(time.monotonic(), self.sim_time)):
@@ -276,7 +297,9 @@ class SimBridgeNode(Node):
             self._lockstep_advance()
 
     def _lockstep_advance(self) -> None:
-        self._step()
+        """Step one control period, publish, and wait for the next command."""
+        while not self._step():
+            pass
         self._gate.published(time.monotonic())
         self._lockstep_timer.reset()
 

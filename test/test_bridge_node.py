@@ -218,6 +218,15 @@ def test_lockstep_publishes_every_topic_once_per_command(harness):
         SimConfig().com_height, abs=0.01)
 
 
+def test_lockstep_control_period_of_several_steps(harness):
+    h = harness(mode='lockstep', lockstep_timeout=5.0, control_period_steps=5)
+    h.command = list(h.bridge.observation.joints.effort)
+    states = h.run_ticks(20)
+    stamps = [ns(m.header.stamp) for m in states]
+    assert stamps == [stamps[0] + 5 * k * MS for k in range(20)]
+    assert round(h.bridge.sim_time * 1e9) == stamps[-1]
+
+
 def test_realtime_mode_publishes_on_the_physics_grid(harness):
     h = harness(mode='realtime', diagnostics_period=0.1)
     assert h.wait_for(lambda: len(h.joint_states) >= 200, 20.0)
