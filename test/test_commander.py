@@ -289,8 +289,12 @@ def test_fuzz_output_always_finite_and_within_limits(ticks):
 
 # Closed loop on the simulated robot (sim_bridge.plant, PyBullet, SEA actuators) ----------
 
-def run_sim(seconds, reset=None, impulse=None):
-    """Plant -> Estimator -> PushDetector -> Commander -> plant, 1 kHz, no ROS."""
+def run_sim(seconds, reset=None, impulse=None, dropout=None):
+    """
+    Plant -> Estimator -> PushDetector -> Commander -> plant, 1 kHz, no ROS.
+
+    ``dropout = (t0, t1)``: no sensor samples reach the estimator in [t0, t1).
+    """
     pytest.importorskip('pybullet')
     from hip_reflex.estimator import Estimator, ImuSample, JointSample
     from sim_bridge.plant import BipedPlant
@@ -306,11 +310,12 @@ def run_sim(seconds, reset=None, impulse=None):
                 plant.apply_impulse(**impulse)
                 obs = plant.observe()
             j, imu = obs.joints, obs.imu
-            assert estimator.update_joints(JointSample(obs.time, j.names, j.position,
-                                                       j.velocity, j.effort))
-            assert estimator.update_imu(ImuSample(obs.time, imu.orientation_xyzw,
-                                                  imu.angular_velocity_body,
-                                                  imu.linear_acceleration_body))
+            if dropout is None or not dropout[0] <= obs.time < dropout[1]:
+                assert estimator.update_joints(JointSample(obs.time, j.names, j.position,
+                                                           j.velocity, j.effort))
+                assert estimator.update_imu(ImuSample(obs.time, imu.orientation_xyzw,
+                                                      imu.angular_velocity_body,
+                                                      imu.linear_acceleration_body))
             state = estimator.state
             event = detector.update(state)
             cmd = commander.tick(obs.time, state, event)
@@ -371,3 +376,19 @@ def test_sim_small_push_and_trunk_pitch_recovered(name, reset, impulse, case):
     # The estimated x_dot is the world CoM velocity (rolling foot), as in the ground truth.
     errors = [state.x_dot - truth.com_velocity_world[0] for _, _, _, truth, state in log]
     assert float(np.sqrt(np.mean(np.square(errors)))) < 5e-4  # without the rolling term ~2e-3
+
+
+def test_sim_sensor_dropout_safe_command_keeps_the_robot_up():
+    log = run_sim(1.5, dropout=(0.5, 0.8))
+    assert not log[-1][3].fallen and len(log) == 1500
+    modes = [cmd.mode for _, cmd, _, _, _ in log]
+    stale = [k for k, m in enumerate(modes) if m is Mode.STALE]
+    # Stale from the first tick whose age of the last sample (tick 499) exceeds the
+    # timeout to the end of the dropout.
+    times = [t for t, _, _, _, _ in log]
+    first = next(k for k in range(500, 800) if times[k] - times[499] > CONFIG.sensor_timeout)
+    assert 548 <= first <= 551 and stale[0] == first
+    assert stale[-1] == 799 and len(stale) == stale[-1] - stale[0] + 1
+    assert all(log[k][1].tau == 0.0 for k in stale)
+    assert all(m is Mode.STANDING for m in modes[800:])
+    assert abs(log[-1][3].com_position_world[2] - MODEL.com_height) < 1e-3
