@@ -1,0 +1,60 @@
+# Parameters of the hip_reflex nodes (docs/nodes.md has the full table).
+#   ros2 run hip_reflex reflex_node --ros-args --params-file reflex.yaml
+# `/**` applies to every node (reflex_node, disturbance_classifier,
+# primitive_generator, lqr_fallback): the robot model is shared, so set it
+# here once.  Floats are written with a decimal point (ROS parameters are
+# statically typed: `20` would be an integer and is refused for a float).
+/**:
+  ros__parameters:
+    # Robot model (DESIGN.md 5; must match the robot or config/sim.yaml).
+    joints: [left_hip, left_knee, right_hip, right_knee]  # command order
+    trunk_mass: 20.0          # [kg]
+    trunk_inertia: 1.6        # [kg m^2] pitch, about the trunk CoM (LIPFM J)
+    thigh_length: 0.25        # [m]
+    shank_length: 0.25        # [m] knee to foot-sphere centre
+    thigh_mass: 0.45          # [kg] per leg
+    shank_mass: 0.45          # [kg] per leg
+    foot_radius: 0.02         # [m]
+    com_height: 0.4           # [m] z0, whole-robot CoM above the ground
+    tau_max: 20.0             # [N m] total hip torque (each hip: tau_max / 2)
+    knee_torque_limit: 50.0   # [N m] per knee
+    gravity: 9.81             # [m/s^2]
+    # Knee height hold: F_z = M (g + k_p (z0 - z) - k_d z_dot).
+    height_hold:
+      stiffness: 400.0        # [1/s^2]
+      damping: 40.0           # [1/s]
+    margin_warn: 0.2          # [-] WARN when 1 - |S0|/Phi is below this
+    # Control tick (nodes that read the sensors).
+    control_rate: 1000.0      # [Hz] upper bound of the command rate
+    sensor_timeout: 0.05      # [s] sensor silence that means STALE
+
+disturbance_classifier:
+  ros__parameters:
+    detection:                # hip_reflex.detector (hysteresis: clear < trigger)
+      s_trigger: 0.03         # [m/s] |S| that means a push
+      s_clear: 0.01           # [m/s] recovered below (re-arm)
+      theta_dot_trigger: 0.2  # [rad/s]
+      theta_dot_clear: 0.05   # [rad/s]
+      theta_trigger: 0.1      # [rad]
+      theta_clear: 0.01       # [rad]
+      trigger_hold: 0.0       # [s] trigger condition must persist this long
+      clear_hold: 0.2         # [s] recovered this long before re-arming
+      jump_window: 0.02       # [s] new-push-while-disarmed test window
+      s_jump: 0.05            # [m/s] unexplained change of S = a new push
+      theta_dot_jump: 0.3     # [rad/s] unexplained change of theta_dot = a new push
+    classification:           # Table 1 tolerances on the frozen state
+      offset_tol: 0.01        # [m/s] |S0| counted as no horizontal disturbance
+      theta_tol: 0.01         # [rad] |theta0| counted as upright
+      theta_dot_tol: 0.05     # [rad/s] |theta_dot0| counted as at rest
+
+primitive_generator:
+  ros__parameters:
+    enabled: true              # false: LQR alone (pushes still detected and reported)
+    best_effort_duration: 0.5  # [s] longest single bang for an unrecoverable push
+    unrecoverable_exit_s: 0.01  # [m/s] best effort ends once |S| is below
+
+lqr_fallback:
+  ros__parameters:
+    # Q = diag(q) for [x, x_dot, theta, theta_dot], R = r (paper Eq. 39).
+    q: [400.0, 10.0, 20.0, 2.0]
+    r: 0.05

@@ -1,0 +1,58 @@
+"""
+Messages to and from the ROS-free dataclasses.
+
+``sensor_msgs/JointState`` -> :class:`hip_reflex.estimator.JointSample`,
+``sensor_msgs/Imu`` -> :class:`hip_reflex.estimator.ImuSample` (the
+estimator validates the content and counts rejections), stamps to and from
+``builtin_interfaces/Time``, and the estimate to the labelled ``~/state``
+array.  A conversion only copies; it raises ``ValueError``/``TypeError`` on a
+message it cannot read at all (the callbacks count and drop those).
+"""
+
+import math
+
+from builtin_interfaces.msg import Time
+from hip_reflex.estimator import Estimator, ImuSample, JointSample
+from hip_reflex.nodes.layouts import labelled_array, STATE_LABELS
+from hip_reflex.robot_model import RobotModel
+from std_msgs.msg import Float64MultiArray
+
+
+def stamp_to_seconds(stamp: Time) -> float:
+    """Return a ``builtin_interfaces/Time`` as seconds [s]."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def stamp_to_msg(seconds: float) -> Time:
+    """Return seconds [s] as ``builtin_interfaces/Time`` (nanosecond rounding)."""
+    if not math.isfinite(seconds):
+        raise ValueError(f'stamp must be finite, got {seconds!r}')
+    total = int(round(seconds * 1e9))
+    return Time(sec=total // 1_000_000_000, nanosec=total % 1_000_000_000)
+
+
+def joint_sample_from_msg(msg) -> JointSample:
+    """Copy a ``sensor_msgs/JointState`` into a :class:`JointSample`."""
+    return JointSample(stamp=stamp_to_seconds(msg.header.stamp), names=tuple(msg.name),
+                       position=tuple(msg.position), velocity=tuple(msg.velocity),
+                       effort=tuple(msg.effort))
+
+
+def imu_sample_from_msg(msg) -> ImuSample:
+    """Copy a ``sensor_msgs/Imu`` into an :class:`ImuSample`."""
+    q, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    return ImuSample(stamp=stamp_to_seconds(msg.header.stamp),
+                     orientation_xyzw=(q.x, q.y, q.z, q.w),
+                     angular_velocity=(w.x, w.y, w.z),
+                     linear_acceleration=(a.x, a.y, a.z))
+
+
+def make_estimator(model: RobotModel) -> Estimator:
+    """Return a fresh estimator for ``model``."""
+    return Estimator(model)
+
+
+def state_to_msg(stamp: float, estimate, stable_offset: float) -> Float64MultiArray:
+    """Return the labelled ``~/state`` array (``STATE_LABELS``)."""
+    return labelled_array(STATE_LABELS, (stamp, estimate.x, estimate.x_dot, estimate.theta,
+                                         estimate.theta_dot, estimate.z, stable_offset))

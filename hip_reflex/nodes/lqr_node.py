@@ -1,0 +1,207 @@
+"""
+``lqr_fallback``: holds balance while standing and after each primitive.
+
+Saturated LQR on the LIPFM (paper Eq. 39): ``tau = clip(-K s, +-tau_max)``
+with ``s = [x, x_dot, theta, theta_dot]`` and ``K`` from the ``q`` (diagonal
+of Q) and ``r`` parameters (``hip_reflex.lqr.design_lqr``, recomputed when
+either changes; a Q/R that gives no stabilising gain is refused).  Knees: the
+same virtual-leg height hold as the generator.
+
+Single commander: in each tick the LQR commands only if no primitive covers
+the tick.  In ``reflex_node`` it asks the generator in-process
+(``primitive_active(stamp)``), so exactly one command goes out per tick by
+construction.  Standalone it yields while the generator's ``~/active`` is true
+or the tick's stamp lies inside the last ``~/plan``'s window
+``[header.stamp, header.stamp + T)``; those arrive over DDS, so a tick can
+race a fresh plan (see docs/nodes.md).
+
+STALE: the safe command (``hip_reflex.nodes.safe_command``: hips 0, knees the
+gravity feed-forward on the last good estimate) every watchdog period, until
+the sensors return.
+"""
+
+from dataclasses import dataclass
+from typing import Callable, Optional, Tuple
+
+from hip_reflex.lqr import design_lqr
+from hip_reflex.nodes import diagnostics as diag
+from hip_reflex.nodes.commands import CommandOutput
+from hip_reflex.nodes.conversions import make_estimator, stamp_to_seconds
+from hip_reflex.nodes.params import ParameterRejected, ParamSpec, ValidatedParameters
+from hip_reflex.nodes.safe_command import safe_efforts
+from hip_reflex.nodes.sensor_input import SensorInput
+from hip_reflex.nodes.shared import shared_config_from, SHARED_SPECS, SharedConfig
+from hip_reflex.virtual_leg import joint_efforts
+import numpy as np
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Bool
+from trajectory_msgs.msg import JointTrajectory
+
+LQR_SPECS = SHARED_SPECS + (
+    ParamSpec('q', [400.0, 10.0, 20.0, 2.0], 'Diagonal of the LQR state weight Q for '
+              '[x, x_dot, theta, theta_dot] (units 1/m^2, s^2/m^2, 1/rad^2, s^2/rad^2)',
+              'mixed, see description', 0.0, 1.0e9, length=4),
+    ParamSpec('r', 0.05, 'LQR input weight R on the hip torque', '1/(N m)^2', 1.0e-9, 1.0e9),
+)
+
+
+@dataclass(frozen=True)
+class LqrConfig:
+    """
+    Frozen configuration of the LQR fallback.
+
+    Attributes
+    ----------
+    shared : SharedConfig
+    q : tuple of 4 float
+        Diagonal of Q.
+    r : float
+        R.
+    gain : tuple of 4 float
+        K [N m per unit state], ``tau = -K s``.
+
+    """
+
+    shared: SharedConfig
+    q: Tuple[float, float, float, float]
+    r: float
+    gain: Tuple[float, float, float, float]
+
+
+def lqr_config_from(values) -> LqrConfig:
+    """Build the :class:`LqrConfig` (designs K); raise ParameterRejected naming q/r."""
+    shared = shared_config_from(values)
+    q = tuple(float(v) for v in values['q'])
+    r = float(values['r'])
+    try:
+        gain = np.asarray(design_lqr(shared.lipfm, q, r), dtype=float).reshape(-1)
+    except ValueError as exc:
+        raise ParameterRejected(f'q/r: no LQR gain for q={list(q)}, r={r}: {exc}') from exc
+    if gain.shape != (4,) or not np.all(np.isfinite(gain)):
+        raise ParameterRejected(f'q/r: LQR gain is not 4 finite numbers: {gain!r}')
+    return LqrConfig(shared=shared, q=q, r=r, gain=tuple(float(k) for k in gain))
+
+
+def saturated_lqr_torque(gain, estimate, tau_max: float) -> float:
+    """Return ``clip(-K s, -tau_max, tau_max)`` [N m] for the estimated state."""
+    tau = -(gain[0] * estimate.x + gain[1] * estimate.x_dot + gain[2] * estimate.theta
+            + gain[3] * estimate.theta_dot)
+    return min(tau_max, max(-tau_max, tau))
+
+
+class LqrFallback(Node):
+    """
+    The LQR fallback node.
+
+    Parameters
+    ----------
+    standalone : bool
+        True: subscribe the sensors and the generator's ``~/active`` and
+        ``~/plan`` itself; False: driven by ``reflex_node`` through :meth:`step`.
+    primitive_active : callable, optional
+        In-process arbiter ``primitive_active(stamp) -> bool`` (composed mode).
+    **kwargs
+        Passed to ``rclpy.node.Node``.
+
+    """
+
+    def __init__(self, standalone: bool = True,
+                 primitive_active: Optional[Callable[[float], bool]] = None, **kwargs):
+        super().__init__('lqr_fallback', **kwargs)
+        self.diagnostics = diag.DiagnosticsReporter(self)
+        self.parameters = ValidatedParameters(self, LQR_SPECS, lqr_config_from, self._on_config)
+        self.command = CommandOutput(self, self.diagnostics)
+        self._primitive_active = primitive_active or self._remote_primitive_active
+        self._remote_active = False
+        self._remote_window = None  # (start, end) [s] of the last ~/plan
+        self.stale = False
+        self._last_estimate = None
+        self._report_gain()
+        self.diagnostics.set_level(diag.OK, 'holding balance')
+        self.sensor_input = None
+        if standalone:
+            latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            self.create_subscription(Bool, '/primitive_generator/active', self._on_active,
+                                     latched)
+            self.create_subscription(JointTrajectory, '/primitive_generator/plan',
+                                     self._on_plan, latched)
+            self.sensor_input = SensorInput(
+                self, make_estimator(self.config.shared.model), lambda: self.config.shared.tick,
+                self.diagnostics, self.step, self.on_stale, self.on_resume)
+
+    @property
+    def config(self) -> LqrConfig:
+        """Return the current frozen configuration."""
+        return self.parameters.config
+
+    def _on_config(self, config: LqrConfig) -> None:
+        self._report_gain()
+        self.get_logger().info(f'LQR gain recomputed: K = {list(config.gain)}')
+        if self.sensor_input is not None:
+            self.sensor_input.set_estimator(make_estimator(config.shared.model))
+            self.sensor_input.restart_watchdog()
+
+    def _report_gain(self) -> None:
+        self.diagnostics.update(**{f'K{i}': k for i, k in enumerate(self.config.gain)})
+
+    # ------------------------------------------------------------------ control path
+    def step(self, tick) -> bool:
+        """Command the tick unless a primitive covers it; return whether it commanded."""
+        est = tick.estimate
+        self._last_estimate = est
+        if self._primitive_active(tick.stamp):
+            return False
+        config = self.config
+        model = config.shared.model
+        tau = saturated_lqr_torque(config.gain, est, config.shared.lipfm.tau_max)
+        efforts = joint_efforts(model, tau, est.theta, est.q_hip, est.q_knee, est.x, est.z,
+                                est.z_dot, gains=config.shared.height_gains)
+        self.command.publish(efforts, model)
+        return True
+
+    def finish_tick(self) -> None:
+        """Work after the command is out (none)."""
+
+    def on_stale(self, silent: float) -> None:
+        """Sensors silent: send the safe command, report STALE."""
+        model = self.config.shared.model
+        self.command.publish(safe_efforts(model, self._last_estimate), model)
+        if not self.stale:
+            self.stale = True
+            self.diagnostics.count('stale_episodes')
+        self.diagnostics.update(sensor_silence_s=silent)
+        self.diagnostics.set_level(diag.STALE, 'sensors stale: safe command (hips 0, knees '
+                                   'standing feed-forward)')
+
+    def on_resume(self) -> None:
+        """Sensors back: leave STALE."""
+        self.stale = False
+        self.diagnostics.set_level(diag.OK, 'holding balance (sensors back)')
+
+    # ------------------------------------------------------------------ standalone arbiter
+    def _remote_primitive_active(self, stamp: float) -> bool:
+        if self._remote_active:
+            return True
+        window = self._remote_window
+        return window is not None and window[0] <= stamp < window[1]
+
+    def _on_active(self, msg: Bool) -> None:
+        self._remote_active = bool(msg.data)
+
+    def _on_plan(self, msg: JointTrajectory) -> None:
+        try:
+            start = stamp_to_seconds(msg.header.stamp)
+            last = msg.points[-1].time_from_start
+            self._remote_window = (start, start + last.sec + last.nanosec * 1e-9)
+        except (IndexError, AttributeError) as exc:
+            self.diagnostics.count('malformed_plan')
+            self.get_logger().warning(f'dropped a malformed plan: {exc}',
+                                      throttle_duration_sec=5.0)
+
+
+def main(args=None):
+    """Run ``lqr_fallback`` standalone."""
+    from hip_reflex.nodes.runner import run_nodes
+    return run_nodes(args, lambda: [LqrFallback(standalone=True)])

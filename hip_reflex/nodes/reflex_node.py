@@ -1,0 +1,101 @@
+"""
+``reflex_node``: classifier, generator and LQR in one process, one executor.
+
+The main entry (``ros2 run hip_reflex reflex_node``).  A fourth node,
+``reflex_node``, owns the ONLY sensor subscriptions, the estimator and the
+stale watchdog; each ``/joint_states`` tick runs, in this one callback and in
+this fixed order::
+
+    report = disturbance_classifier.step(tick)      # push detected in tick k ...
+    primitive_generator.step(tick, report)          # ... is planned in tick k,
+    lqr_fallback.step(tick)                         # commanded in tick k
+    (then the non-critical outputs: ~/state)
+
+The LQR asks the generator in-process whether a primitive covers the tick, so
+exactly one effort command goes out per tick by construction (the
+single-commander rule), with no DDS hop between sensor and command.  The
+three nodes keep their own names, parameters, publishers and diagnostics.
+"""
+
+from hip_reflex.nodes import diagnostics as diag
+from hip_reflex.nodes.classifier_node import DisturbanceClassifier
+from hip_reflex.nodes.conversions import make_estimator
+from hip_reflex.nodes.generator_node import PrimitiveGenerator
+from hip_reflex.nodes.lqr_node import LqrFallback
+from hip_reflex.nodes.params import ValidatedParameters
+from hip_reflex.nodes.sensor_input import SensorInput
+from hip_reflex.nodes.shared import shared_config_from, SHARED_SPECS
+from rclpy.node import Node
+
+
+class ReflexNode(Node):
+    """
+    The composed reflex: owns the sensor path and drives the three nodes.
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to every ``rclpy.node.Node`` (e.g. ``parameter_overrides``).
+
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__('reflex_node', **kwargs)
+        self.diagnostics = diag.DiagnosticsReporter(self)
+        self.parameters = ValidatedParameters(self, SHARED_SPECS, shared_config_from,
+                                              self._on_config)
+        self.classifier = DisturbanceClassifier(standalone=False, **kwargs)
+        self.generator = PrimitiveGenerator(standalone=False, **kwargs)
+        self.lqr = LqrFallback(standalone=False, primitive_active=self.generator.is_active,
+                               **kwargs)
+        self.commands_per_tick_violations = 0
+        #: Set to a list (or deque) to record ``(stamp, commander, efforts)`` per tick,
+        #: commander ``'primitive'`` or ``'lqr'`` (for tests and tools; None: off).
+        self.tick_log = None
+        self.sensor_input = SensorInput(
+            self, make_estimator(self.parameters.config.model),
+            lambda: self.parameters.config.tick, self.diagnostics, self._on_tick,
+            self._on_stale, self._on_resume)
+        self.diagnostics.set_level(diag.OK, 'running')
+
+    def nodes(self):
+        """Return the four nodes to add to the executor."""
+        return [self, self.classifier, self.generator, self.lqr]
+
+    def _on_config(self, config) -> None:
+        self.sensor_input.set_estimator(make_estimator(config.model))
+        self.sensor_input.restart_watchdog()
+
+    def _on_tick(self, tick) -> None:
+        report = self.classifier.step(tick)
+        by_primitive = self.generator.step(tick, report)
+        by_lqr = self.lqr.step(tick)
+        if by_primitive == by_lqr:  # cannot happen: the LQR yields to the generator
+            self.commands_per_tick_violations += 1
+            self.diagnostics.count('commands_per_tick_violations')
+        if self.tick_log is not None:
+            source = self.generator.command if by_primitive else self.lqr.command
+            self.tick_log.append((tick.stamp, 'primitive' if by_primitive else 'lqr',
+                                  tuple(source.last)))
+        self.classifier.finish_tick()
+        self.generator.finish_tick()
+        self.lqr.finish_tick()
+
+    def _on_stale(self, silent: float) -> None:
+        self.classifier.on_stale(silent)
+        self.generator.on_stale(silent)
+        self.lqr.on_stale(silent)
+        self.diagnostics.update(sensor_silence_s=silent)
+        self.diagnostics.set_level(diag.STALE, 'sensors stale: safe command')
+
+    def _on_resume(self) -> None:
+        self.classifier.on_resume()
+        self.generator.diagnostics.set_level(diag.OK, 'sensors back')
+        self.lqr.on_resume()
+        self.diagnostics.set_level(diag.OK, 'running (sensors back)')
+
+
+def main(args=None):
+    """Run the composed reflex on one SingleThreadedExecutor."""
+    from hip_reflex.nodes.runner import run_nodes
+    return run_nodes(args, lambda: ReflexNode().nodes())

@@ -1,0 +1,200 @@
+"""
+The control tick: sensor subscriptions, estimator, rate bound and watchdog.
+
+One :class:`SensorInput` per process path that reads the sensors: the
+composed ``reflex_node`` has exactly one, each standalone node has its own.
+
+* ``/joint_states`` and ``/imu/data`` with sensor-data QoS
+  (``qos_profile_sensor_data``: best effort, keep last 5).
+* The IMU callback converts and feeds the estimator.
+* Each accepted ``/joint_states`` sample is a tick candidate.  If the latest
+  IMU sample is older than it (robots and the bridge publish both with one
+  stamp, joints first), the tick waits for the IMU sample with a stamp at or
+  after the joints' and runs in the IMU callback; otherwise it runs at once.
+  If a waiting tick's IMU never comes before the next joint sample, that next
+  sample ticks at once with the latest IMU (counted as ``unpaired_imu``); if
+  the IMU sample it waits for is rejected, the tick is dropped
+  (``ticks_dropped_bad_imu``).  A
+  candidate becomes a tick if its stamp is at least ``0.9 / control_rate``
+  after the last tick's (the rate bound) and the latest IMU is fresh.
+  The tick callback then runs the whole control path (sensor message in,
+  effort command out) in this one callback.
+* A watchdog timer on the *steady* clock (so it fires even when a simulated
+  ``/clock`` stops) at ``control_rate`` declares STALE once either sensor has
+  been silent for ``sensor_timeout`` and calls ``on_stale`` every period;
+  the first good tick after that calls ``on_resume``.
+* A malformed message never raises out of a callback: it is counted
+  (``malformed_joint_states``, ``malformed_imu``) and dropped; samples the
+  estimator rejects are counted per reason (``rejected_<reason>``).
+"""
+
+from dataclasses import dataclass
+import time
+from typing import Callable, Optional
+
+from hip_reflex.estimator import EstimatedState
+from hip_reflex.nodes import conversions
+from rclpy.clock import Clock, ClockType
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import Imu, JointState
+
+
+@dataclass(frozen=True)
+class Tick:
+    """
+    Everything one control tick needs.
+
+    Attributes
+    ----------
+    stamp : float
+        Stamp of the ``/joint_states`` message [s] (sim time with ``/clock``).
+    estimate : hip_reflex.estimator.EstimatedState
+        x, x_dot, theta, theta_dot, z, z_dot, q_hip, q_knee (conventions.md).
+
+    """
+
+    stamp: float
+    estimate: EstimatedState
+
+
+class SensorInput:
+    """
+    Subscribe the sensors of ``node`` and turn them into ticks.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Owner of the subscriptions and the watchdog timer.
+    estimator : hip_reflex.estimator.Estimator
+        Validates and fuses the samples; replaced on a model change through
+        :meth:`set_estimator`.
+    tick_config : callable
+        Returns the current :class:`hip_reflex.nodes.params.TickConfig`.
+    diagnostics : DiagnosticsReporter
+        Receives the counters.
+    on_tick : callable
+        ``on_tick(tick)``: the control path.
+    on_stale : callable
+        ``on_stale(silent_seconds)``: called every watchdog period while stale.
+    on_resume : callable, optional
+        Called on the first tick after a stale period.
+
+    """
+
+    def __init__(self, node, estimator, tick_config: Callable, diagnostics,
+                 on_tick: Callable, on_stale: Callable, on_resume: Optional[Callable] = None):
+        self._node = node
+        self._estimator = estimator
+        self._tick_config = tick_config
+        self._diagnostics = diagnostics
+        self._on_tick = on_tick
+        self._on_stale = on_stale
+        self._on_resume = on_resume
+        self._imu_fresh = False
+        self._waiting_stamp = None  # [s] joint tick waiting for its IMU sample
+        now = time.monotonic()
+        self._joint_arrival = now  # [s] steady clock
+        self._imu_arrival = now
+        self._last_tick_stamp = None
+        self.stale = False
+        self.ticks = 0
+        self._joint_sub = node.create_subscription(
+            JointState, '/joint_states', self._on_joint_state, qos_profile_sensor_data)
+        self._imu_sub = node.create_subscription(
+            Imu, '/imu/data', self._on_imu, qos_profile_sensor_data)
+        self._watchdog = None
+        self.restart_watchdog()
+
+    @property
+    def estimator(self):
+        """Return the estimator in use (its counters are public)."""
+        return self._estimator
+
+    def set_estimator(self, estimator) -> None:
+        """Use a new estimator (after a robot-model change)."""
+        self._estimator = estimator
+
+    def restart_watchdog(self) -> None:
+        """(Re)create the watchdog timer at the current control rate."""
+        if self._watchdog is not None:
+            self._node.destroy_timer(self._watchdog)
+        self._watchdog = self._node.create_timer(
+            1.0 / self._tick_config().control_rate, self._check_stale,
+            clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_imu(self, msg: Imu) -> None:
+        try:
+            sample = conversions.imu_sample_from_msg(msg)
+        except (ValueError, TypeError, AttributeError, IndexError) as exc:
+            self._diagnostics.count('malformed_imu')
+            self._node.get_logger().warning(f'dropped a malformed /imu/data: {exc}',
+                                            throttle_duration_sec=5.0)
+            return
+        if not self._estimator.update_imu(sample):
+            self._report_rejections()
+            if self._waiting_stamp is not None:  # the waiting tick's IMU sample is bad
+                self._waiting_stamp = None
+                self._diagnostics.count('ticks_dropped_bad_imu')
+            return
+        self._imu_arrival = time.monotonic()
+        self._imu_fresh = True
+        waiting = self._waiting_stamp
+        if waiting is not None and sample.stamp >= waiting:
+            self._waiting_stamp = None  # the IMU sample of the waiting joint tick is in
+            self._fire(waiting)
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        arrival = time.monotonic()
+        try:
+            sample = conversions.joint_sample_from_msg(msg)
+        except (ValueError, TypeError, AttributeError, IndexError) as exc:
+            self._diagnostics.count('malformed_joint_states')
+            self._node.get_logger().warning(f'dropped a malformed /joint_states: {exc}',
+                                            throttle_duration_sec=5.0)
+            return
+        if not self._estimator.update_joints(sample):
+            self._report_rejections()
+            return
+        self._joint_arrival = arrival
+        stamp = sample.stamp
+        imu_stamp = self._estimator.last_imu_stamp
+        if self._waiting_stamp is None and imu_stamp is not None and imu_stamp < stamp:
+            # The IMU sample of this stamp is not in yet (a robot or bridge publishes
+            # both with one stamp, joints first): tick when it arrives.
+            self._waiting_stamp = stamp
+            return
+        if self._waiting_stamp is not None:
+            self._diagnostics.count('unpaired_imu')  # IMU stamps do not match: no waiting
+        self._waiting_stamp = None
+        self._fire(stamp)
+
+    def _fire(self, stamp: float) -> None:
+        """Run the tick of the joint sample stamped ``stamp`` if it may run."""
+        config = self._tick_config()
+        estimate = self._estimator.state
+        if estimate is None or not self._imu_fresh \
+                or time.monotonic() - self._imu_arrival > config.sensor_timeout:
+            return  # no fresh IMU: the watchdog reports STALE
+        if self._last_tick_stamp is not None \
+                and 0.0 <= stamp - self._last_tick_stamp < config.min_tick_interval:
+            self._diagnostics.count('skipped_rate_bound')
+            return
+        self._last_tick_stamp = stamp
+        self.ticks += 1
+        if self.stale:
+            self.stale = False
+            if self._on_resume is not None:
+                self._on_resume()
+        self._on_tick(Tick(stamp, estimate))
+
+    def _report_rejections(self) -> None:
+        counts = self._estimator.rejection_counts()
+        self._diagnostics.update(**{f'rejected_{k}': v for k, v in counts.items() if v})
+
+    def _check_stale(self) -> None:
+        now = time.monotonic()
+        silent = max(now - self._joint_arrival, now - self._imu_arrival)
+        if silent > self._tick_config().sensor_timeout:
+            self.stale = True
+            self._on_stale(silent)

@@ -1,0 +1,66 @@
+"""
+Parameters and derived objects every reflex node shares.
+
+The robot model (``ROBOT_SPECS``), the knee height-hold gains, the capture
+margin below which the diagnostics warn, and the tick settings are declared
+by every node; ``config/reflex.yaml`` sets them once under ``/**``.
+"""
+
+from dataclasses import dataclass
+from typing import Any, Mapping, Tuple
+
+from hip_reflex.lipfm import LipfmParams
+from hip_reflex.nodes.params import (
+    ParameterRejected, ParamSpec, robot_model_from, ROBOT_SPECS, tick_config_from, TICK_SPECS,
+    TickConfig)
+from hip_reflex.robot_model import RobotModel
+from hip_reflex.virtual_leg import HeightGains
+
+SHARED_SPECS: Tuple[ParamSpec, ...] = ROBOT_SPECS + (
+    ParamSpec('height_hold.stiffness', 400.0, 'CoM height hold stiffness k_p of '
+              'F_z = M (g + k_p (z0 - z) - k_d z_dot)', '1/s^2', 0.0, 1.0e5),
+    ParamSpec('height_hold.damping', 40.0, 'CoM height hold damping k_d', '1/s', 0.0, 1.0e4),
+    ParamSpec('margin_warn', 0.2, 'Capture margin 1 - |S0|/Phi below which a push is '
+              'reported as WARN', '-', 0.0, 1.0),
+) + TICK_SPECS
+
+
+@dataclass(frozen=True)
+class SharedConfig:
+    """
+    The frozen shared configuration.
+
+    Attributes
+    ----------
+    model : RobotModel
+        Masses, lengths, limits, joint names.
+    lipfm : LipfmParams
+        The LIPFM of the model (m = whole robot, z0, J = trunk inertia, tau_max).
+    height_gains : HeightGains
+        Knee height-hold gains.
+    margin_warn : float
+        WARN threshold on the capture margin [-].
+    tick : TickConfig
+        Rate bound and sensor timeout.
+
+    """
+
+    model: RobotModel
+    lipfm: LipfmParams
+    height_gains: HeightGains
+    margin_warn: float
+    tick: TickConfig
+
+
+def shared_config_from(values: Mapping[str, Any]) -> SharedConfig:
+    """Build the :class:`SharedConfig`; raise ParameterRejected naming the parameter."""
+    model = robot_model_from(values)
+    try:
+        lipfm = model.lipfm_params()
+    except ValueError as exc:
+        raise ParameterRejected(f'robot model: {exc}') from exc
+    gains = HeightGains(float(values['height_hold.stiffness']),
+                        float(values['height_hold.damping']))
+    return SharedConfig(model=model, lipfm=lipfm, height_gains=gains,
+                        margin_warn=float(values['margin_warn']),
+                        tick=tick_config_from(values))
