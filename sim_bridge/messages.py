@@ -350,6 +350,10 @@ class BridgeHealth:
         Steps taken because no command arrived within ``lockstep_timeout``.
     dropped_steps : int
         Realtime steps dropped because the process fell behind.
+    rejected_disturbances : int
+        /push and impulse messages rejected since start.
+    last_disturbance_rejection : str
+        Reason of the latest one ('' if none).
 
     """
 
@@ -365,6 +369,8 @@ class BridgeHealth:
     trunk_pitch: float
     lockstep_timeouts: int = 0
     dropped_steps: int = 0
+    rejected_disturbances: int = 0
+    last_disturbance_rejection: str = ''
 
 
 #: Realtime mode warns below this fraction of the target real-time factor.
@@ -392,7 +398,9 @@ def bridge_statuses(health: BridgeHealth, hardware_id: str = 'pybullet_sea_biped
         {'mode': health.mode, 'real_time_factor': rtf,
          'target_real_time_factor': health.target_real_time_factor,
          'sim_time': health.sim_time, 'lockstep_timeouts': health.lockstep_timeouts,
-         'dropped_steps': health.dropped_steps},
+         'dropped_steps': health.dropped_steps,
+         'rejected_disturbances': health.rejected_disturbances,
+         'last_disturbance_rejection': health.last_disturbance_rejection or 'none'},
         hardware_id)
 
     cmd = health.command

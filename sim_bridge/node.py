@@ -162,6 +162,8 @@ class SimBridgeNode(Node):
 
         self._filter = CommandFilter(len(self.config.joints), self.config.command_timeout)
         self._rejected_at_last_report = 0
+        self._rejected_disturbances = 0
+        self._last_disturbance_rejection = ''
         self._gate = LockstepGate(self.config.lockstep_timeout)
         self._pacer = RealtimePacer(self._plant.time_step, self.config.max_catch_up_steps,
                                     self.config.real_time_factor)
@@ -314,6 +316,11 @@ class SimBridgeNode(Node):
         if self.config.mode == 'lockstep' and self._gate.on_command():
             self._lockstep_advance()
 
+    def _reject_disturbance(self, reason: str) -> None:
+        self._rejected_disturbances += 1
+        self._last_disturbance_rejection = reason
+        self.get_logger().error(reason, throttle_duration_sec=_THROTTLE_S)
+
     def _on_push(self, msg: WrenchStamped) -> None:
         try:
             frame = msg.header.frame_id
@@ -325,7 +332,7 @@ class SimBridgeNode(Node):
             torque = messages.vector3_values(msg.wrench.torque, 'torque')
             self._plant.apply_push(force, torque, self.config.push_duration)
         except ValueError as exc:
-            self.get_logger().error(f'rejected /push: {exc}', throttle_duration_sec=_THROTTLE_S)
+            self._reject_disturbance(f'rejected /push: {exc}')
             return
         self.get_logger().info(
             f'push: force {force.tolist()} N, torque {torque.tolist()} N m for '
@@ -338,8 +345,7 @@ class SimBridgeNode(Node):
             self._plant.apply_impulse(delta_x_dot=float(delta[0]),
                                       delta_theta_dot=float(delta_omega[1]))
         except ValueError as exc:
-            self.get_logger().error(f'rejected impulse: {exc}',
-                                    throttle_duration_sec=_THROTTLE_S)
+            self._reject_disturbance(f'rejected impulse: {exc}')
             return
         self._observation = self._plant.observe()
         ignored = {'linear.y': delta[1], 'linear.z': delta[2],
@@ -392,7 +398,9 @@ class SimBridgeNode(Node):
             com_height=float(truth.com_position_world[2]),
             trunk_pitch=float(truth.trunk_pitch),
             lockstep_timeouts=self._gate.timeout_count,
-            dropped_steps=self._pacer.dropped_steps)
+            dropped_steps=self._pacer.dropped_steps,
+            rejected_disturbances=self._rejected_disturbances,
+            last_disturbance_rejection=self._last_disturbance_rejection)
         self._rejected_at_last_report = status.rejected_count
         stamp = messages.stamp_from_nanoseconds(self._sim_time_ns)
         self._diag_pub.publish(messages.diagnostic_array(

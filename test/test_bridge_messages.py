@@ -172,6 +172,10 @@ def test_diagnostics_levels():
     assert s['sim_bridge: robot'][0].level == DiagnosticStatus.OK
     assert s['sim_bridge: simulation'][1]['mode'] == 'lockstep'
     assert s['sim_bridge: simulation'][1]['real_time_factor'] == '30'
+    assert s['sim_bridge: simulation'][1]['last_disturbance_rejection'] == 'none'
+    rejected = by_name(messages.bridge_statuses(health(
+        f, rejected_disturbances=3, last_disturbance_rejection='rejected /push: x')))
+    assert rejected['sim_bridge: simulation'][1]['rejected_disturbances'] == '3'
 
     f.submit([1.0, 2.0, 3.0, 4.0], 1.0)
     s = by_name(messages.bridge_statuses(health(f, now=1.05)))

@@ -272,29 +272,46 @@ def test_impulse_changes_velocity_at_once(harness):
     assert h.wait_log('rejected impulse: linear.x = nan is not finite')
 
 
-def test_push_changes_velocity_by_force_times_duration(harness):
-    duration, force = 0.05, 40.0  # [s], [N]
-    h = harness(mode='lockstep', lockstep_timeout=5.0, push_duration=duration)
+def test_push_changes_momentum_by_wrench_times_duration(harness):
+    duration, force, torque = 0.05, 40.0, 5.0  # [s], [N], [N m]
+    h = harness(mode='lockstep', lockstep_timeout=5.0, push_duration=duration,
+                diagnostics_period=0.05)
     h.command = list(h.bridge.observation.joints.effort)
     h.run_ticks(5)
     before = _settle(h)
     push = WrenchStamped()
     push.header.frame_id = 'world'
     push.wrench.force.x = force
+    push.wrench.torque.y = torque
     h.push_pub.publish(push)
-    assert h.wait_log('push: force [40.0, 0.0, 0.0] N')
+    assert h.wait_log('push: force [40.0, 0.0, 0.0] N, torque [0.0, 5.0, 0.0] N m')
     steps = int(round(duration / 0.001))
     h.run_ticks(steps)
     after = h.truths[-1]
     assert ns(after.header.stamp) == ns(before.header.stamp) + steps * MS
-    expected = force * duration / SimConfig().total_mass  # momentum: m dv = F dt
+    config = SimConfig()
+    # Linear momentum m dv = F dt (the point foot transmits no horizontal force while
+    # the CoM is above it); the trunk's angular momentum J d(theta_dot) = tau dt (the
+    # hip torque loops hold zero torque, so the legs barely resist).
     gained = after.twist.twist.linear.x - before.twist.twist.linear.x
-    assert gained == pytest.approx(expected, rel=0.15)
+    assert gained == pytest.approx(force * duration / config.total_mass, rel=0.05)
+    spun = after.twist.twist.angular.y - before.twist.twist.angular.y
+    assert spun == pytest.approx(torque * duration / config.trunk_pitch_inertia, rel=0.05)
 
     wrong = WrenchStamped()
     wrong.header.frame_id = 'trunk'
     h.push_pub.publish(wrong)
     assert h.wait_log("push frame_id 'trunk' is not supported")
+    nan = WrenchStamped()
+    nan.wrench.torque.z = math.inf
+    h.push_pub.publish(nan)  # its log line is throttled: the diagnostics count it
+
+    def simulation_values():
+        return [{kv.key: kv.value for kv in st.values} for a in list(h.diagnostics)
+                for st in a.status if st.name == 'sim_bridge: simulation']
+    assert h.wait_for(lambda: any(
+        v['rejected_disturbances'] == '2' and 'torque.z = inf is not finite'
+        in v['last_disturbance_rejection'] for v in simulation_values()), 5.0)
 
 
 def test_bad_commands_are_dropped_and_reported(harness):
