@@ -438,3 +438,48 @@ def test_bad_yaml_values_are_rejected_at_start_up(tmp_path):
     bad.write_text(text.replace('lockstep_timeout: 0.1 ', 'lockstep_timeout: -0.1 '))
     with pytest.raises(InvalidParameterValueException, match='lockstep_timeout'):
         _node_from_params_file(bad)
+
+
+def _run_executable(*ros_args, until=None, timeout=30.0):
+    """Run ``python -m sim_bridge.node`` (what ``ros2 run hip_reflex sim_bridge`` starts)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    env = dict(os.environ)
+    env['PYTHONPATH'] = os.pathsep.join(
+        [str(REPO)] + ([env['PYTHONPATH']] if env.get('PYTHONPATH') else []))
+    proc = subprocess.Popen([sys.executable, '-m', 'sim_bridge.node', '--ros-args', *ros_args],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    lines = []
+    try:
+        deadline = time.monotonic() + timeout
+        while until is not None and time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append(line)
+            if until in line:
+                proc.send_signal(signal.SIGINT)
+                break
+        out, _ = proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return proc.returncode, ''.join(lines) + out
+
+
+def test_executable_starts_and_stops_cleanly_on_sigint():
+    code, output = _run_executable('-p', 'mode:=lockstep', until='sim_bridge up')
+    assert 'sim_bridge up: mode=lockstep' in output
+    assert code == 0, output
+    assert 'Traceback' not in output
+
+
+def test_executable_exits_with_a_reason_on_a_bad_parameter():
+    code, output = _run_executable('-p', 'mode:=fast')
+    assert code == 1
+    assert "mode must be one of ('realtime', 'lockstep')" in output
+    assert 'Traceback' not in output
