@@ -31,6 +31,24 @@ KEEP_LAST 1 BEST_EFFORT, which is what rclpy's TimeSource subscribes with
 (rclcpp's ClockQoS). The command subscription is RELIABLE KEEP_LAST 1: only
 the newest command matters, a queued stale one must not be applied late.
 
+Parameters (all in :data:`sim_bridge.bridge_config.BRIDGE_PARAMETERS`, with
+descriptions, units and ranges visible through ``ros2 param describe``):
+``mode`` (realtime | lockstep), ``joints``, ``gui``, ``command_timeout`` [s
+sim], ``lockstep_timeout`` [s wall], ``push_duration`` [s sim],
+``real_time_factor``, ``max_catch_up_steps``, ``control_period_steps``,
+``diagnostics_period`` [s wall], ``imu_frame_id``, ``world_frame_id``,
+``com_frame_id``, ``initial_x`` / ``initial_x_dot`` / ``initial_theta`` /
+``initial_theta_dot`` (perturbation at start and on every reset), and the IMU
+variances; plus the read-only robot model ``robot.*`` and ``actuators.*`` of
+``config/sim.yaml`` (``ros2 run hip_reflex sim_bridge --ros-args --params-file
+config/sim.yaml``). Rejected values are reported with a reason naming the
+parameter, at start-up (YAML, ``-p``) as at run time.
+
+The command timeout runs on simulation time, so it means the same in both
+modes: the last valid command is applied for at most ``command_timeout``
+simulated seconds, then the efforts are zero (and ``/diagnostics`` says so).
+A reset also zeroes the efforts until the next command.
+
 The bridge is the clock source: its own timers run on the steady (wall)
 clock, never on ``/clock``. The published time is monotonic: a reset does
 not make it jump back.
@@ -193,9 +211,11 @@ class SimBridgeNode(Node):
             self._gate.published(time.monotonic())
         else:
             self._pacer.start(time.monotonic(), self.sim_time)
-            self._realtime_timer = self.create_timer(
-                self._plant.time_step / self.config.real_time_factor, self._on_realtime_tick,
-                clock=self._steady)
+            # One physics step per tick at real time or slower; faster than real time
+            # the tick stays at one step of wall time and takes several steps.
+            period = self._plant.time_step / min(1.0, self.config.real_time_factor)
+            self._realtime_timer = self.create_timer(period, self._on_realtime_tick,
+                                                     clock=self._steady)
         self._diag_timer = self.create_timer(
             self.config.diagnostics_period, self._publish_diagnostics, clock=self._steady)
         self.get_logger().info(
