@@ -34,7 +34,7 @@ from hip_reflex.commander import primitive_average
 from hip_reflex.errors import UnrecoverableDisturbance
 from hip_reflex.lipfm import stable_offset
 from hip_reflex.nodes import diagnostics as diag
-from hip_reflex.nodes.commands import CommandOutput
+from hip_reflex.nodes.commands import CommandOutput, efforts_for
 from hip_reflex.nodes.conversions import make_estimator, stamp_to_msg
 from hip_reflex.nodes.params import ParamSpec, ValidatedParameters
 from hip_reflex.nodes.report import DisturbanceReport
@@ -249,10 +249,8 @@ class PrimitiveGenerator(Node):
             self.diagnostics.set_level(level if level == diag.ERROR else diag.OK, message)
 
     def _efforts(self, tick, tau: float):
-        est = tick.estimate
         config = self.config.shared
-        return joint_efforts(config.model, tau, est.theta, est.q_hip, est.q_knee, est.x,
-                             est.z, est.z_dot, gains=config.height_gains)
+        return efforts_for(config.model, tau, tick.estimate, config.height_gains)
 
     # ------------------------------------------------------------------ outputs
     def _publish_active(self, active: bool) -> None:

@@ -25,13 +25,12 @@ from typing import Callable, Optional, Tuple
 
 from hip_reflex.lqr import design_lqr
 from hip_reflex.nodes import diagnostics as diag
-from hip_reflex.nodes.commands import CommandOutput
+from hip_reflex.nodes.commands import CommandOutput, efforts_for
 from hip_reflex.nodes.conversions import make_estimator, stamp_to_seconds
 from hip_reflex.nodes.params import ParameterRejected, ParamSpec, ValidatedParameters
 from hip_reflex.nodes.safe_command import safe_efforts
 from hip_reflex.nodes.sensor_input import SensorInput
 from hip_reflex.nodes.shared import shared_config_from, SHARED_SPECS, SharedConfig
-from hip_reflex.virtual_leg import joint_efforts
 import numpy as np
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -156,18 +155,20 @@ class LqrFallback(Node):
         config = self.config
         model = config.shared.model
         tau = saturated_lqr_torque(config.gain, est, config.shared.lipfm.tau_max)
-        efforts = joint_efforts(model, tau, est.theta, est.q_hip, est.q_knee, est.x, est.z,
-                                est.z_dot, gains=config.shared.height_gains)
-        self.command.publish(efforts, model)
+        self.command.publish(efforts_for(model, tau, est, config.shared.height_gains), model)
         return True
 
     def finish_tick(self) -> None:
         """Work after the command is out (none)."""
 
-    def on_stale(self, silent: float) -> None:
-        """Sensors silent: send the safe command, report STALE."""
+    def send_safe_command(self) -> None:
+        """Publish the safe command (hips 0, knees the gravity feed-forward)."""
         model = self.config.shared.model
         self.command.publish(safe_efforts(model, self._last_estimate), model)
+
+    def on_stale(self, silent: float) -> None:
+        """Sensors silent: send the safe command, report STALE."""
+        self.send_safe_command()
         if not self.stale:
             self.stale = True
             self.diagnostics.count('stale_episodes')

@@ -67,9 +67,19 @@ class ReflexNode(Node):
         self.sensor_input.restart_watchdog()
 
     def _on_tick(self, tick) -> None:
-        report = self.classifier.step(tick)
-        by_primitive = self.generator.step(tick, report)
-        by_lqr = self.lqr.step(tick)
+        sent_before = self.generator.command.sent + self.lqr.command.sent
+        try:
+            report = self.classifier.step(tick)
+            by_primitive = self.generator.step(tick, report)
+            by_lqr = self.lqr.step(tick)
+        except ValueError as exc:  # the pure code refused this tick's data: never crash
+            self.diagnostics.count('tick_errors')
+            self.get_logger().error(f'tick at {tick.stamp:.4f} s failed: {exc}; safe command',
+                                    throttle_duration_sec=5.0)
+            self.generator.cancel(f'tick failed: {exc}')
+            if self.generator.command.sent + self.lqr.command.sent == sent_before:
+                self.lqr.send_safe_command()
+            return
         if by_primitive == by_lqr:  # cannot happen: the LQR yields to the generator
             self.commands_per_tick_violations += 1
             self.diagnostics.count('commands_per_tick_violations')

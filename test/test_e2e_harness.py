@@ -1,0 +1,211 @@
+"""
+Episode runner of the end-to-end tests (no tests of its own).
+
+``run_episode`` starts, in this process and on ONE executor, the simulator
+(``sim_bridge.node.SimBridgeNode`` in lockstep: it steps once a command
+arrived) and the composed reflex (``ReflexNode``), lets the reflex hold the
+robot standing, then sets the scenario as the bridge's reset perturbation and
+calls ``/sim_bridge/reset``:
+the robot is in the pushed state at once (DESIGN.md 6).  ``use_sim_time``
+puts the reflex on the bridge's ``/clock`` (it costs a callback per step and
+node, so only some episodes use it).  It records, over
+DDS, the effort commands, the disturbance, the plan and the ground truth, and
+from the reflex in-process its per-tick log (stamp, commander, efforts).
+
+Everything is bounded in simulated and in wall-clock time.
+"""
+
+from dataclasses import dataclass, field
+import math
+import re
+import time
+from typing import List, Optional
+
+from hip_reflex.nodes.layouts import DISTURBANCE_LABELS
+from hip_reflex.nodes.reflex_node import ReflexNode
+from nav_msgs.msg import Odometry
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+RELIABLE = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+#: DESIGN.md 6, the paper's section 5 scenarios (reset perturbations of the bridge).
+SCENARIOS = {
+    'STB': {'initial_x': 0.005, 'initial_x_dot': 0.2},
+    'ATB': {'initial_theta': 0.75},
+    'UTB': {'initial_x': 0.005, 'initial_x_dot': 0.2, 'initial_theta_dot': 0.5},
+    # A small push, S0 = 0.06 m/s <= 0.15 Phi (Phi = 0.463 m/s): must be recovered.
+    'small': {'initial_x_dot': 0.06},
+}
+#: The Table 1 case and primitive kind code each scenario must be classified as.
+EXPECTED_CLASS = {'STB': (2, 1), 'ATB': (1, 2), 'UTB': (1, 3), 'small': (2, 1)}
+#: DESIGN.md 6: recovered once |S| < 0.01 m/s, |theta| < 0.01 rad, |theta_dot| < 0.05 rad/s
+#: from then on (ground truth).
+RECOVERED = (0.01, 0.01, 0.05)
+
+
+@dataclass
+class Episode:
+    """What one episode recorded."""
+
+    name: str
+    primitive_enabled: bool
+    reset_stamp: float = math.nan  # [s] sim time of the pushed state
+    truth: List[tuple] = field(default_factory=list)  # (t, x_rel_foot, x_dot, theta, rate, z)
+    commands: List[list] = field(default_factory=list)
+    disturbances: List[dict] = field(default_factory=list)
+    plans: List[JointTrajectory] = field(default_factory=list)
+    ticks: List[tuple] = field(default_factory=list)  # (stamp, commander, efforts)
+    fell: bool = False
+    recovery_time: Optional[float] = None  # [s] from the push
+    violations: int = 0
+    sent: int = 0  # commands sent by the reflex (in-process counters)
+    wall_time: float = 0.0  # [s]
+    config: object = None  # the generator's GeneratorConfig (robot model, LIPFM, rate)
+    clock_now: float = math.nan  # [s] reflex_node's ROS clock at the end
+
+    @property
+    def recovered(self) -> bool:
+        """Return whether the ground truth met the recovered test and the robot stood."""
+        return not self.fell and self.recovery_time is not None
+
+    def row(self) -> str:
+        """Return a table row."""
+        controller = 'primitive+LQR' if self.primitive_enabled else 'LQR alone'
+        d = self.disturbances[0] if self.disturbances else {}
+        case = int(d.get('case [1-8]', 0))
+        outcome = 'recovered' if self.recovered else ('FELL' if self.fell else 'not settled')
+        rec = f'{self.recovery_time:.3f}' if self.recovery_time is not None else '-'
+        peak = max((abs(r[3]) for r in self.truth), default=math.nan)
+        return (f'| {self.name} | {controller} | {case} | {d.get("S0 [m/s]", math.nan):.4f} | '
+                f'{outcome} | {rec} | {peak:.3f} | {self.wall_time:.1f} |')
+
+
+TABLE_HEADER = ('| scenario | controller | case | S0 [m/s] | outcome | recovery [s] | '
+                'peak abs(theta) [rad] | wall [s] |\n|---|---|---|---|---|---|---|---|')
+
+
+def evaluate(episode: Episode, omega: float, fall_pitch: float = 1.3) -> None:
+    """Fill ``fell`` and ``recovery_time`` from the ground truth (DESIGN.md 6)."""
+    s_tol, theta_tol, rate_tol = RECOVERED
+    last_bad = None
+    for t, x, x_dot, theta, rate, z in episode.truth:
+        if abs(theta) > fall_pitch or z < 0.2:
+            episode.fell = True
+        if not (abs(omega * x + x_dot) < s_tol and abs(theta) < theta_tol
+                and abs(rate) < rate_tol):
+            last_bad = t
+    if episode.fell or not episode.truth:
+        return
+    end = episode.truth[-1][0]
+    if last_bad is None:
+        episode.recovery_time = 0.0
+    elif last_bad < end - 0.2:  # settled for the last 0.2 s at least
+        episode.recovery_time = last_bad - episode.reset_stamp
+
+
+def run_episode(name: str, primitive_enabled: bool, duration: float = 3.0,
+                wall_limit: float = 40.0, settle: float = 0.1, use_sim_time: bool = False,
+                **reflex_overrides) -> Episode:
+    """Run one scenario through the graph; return the record (rclpy must be initialised)."""
+    from sim_bridge.node import SimBridgeNode
+    episode = Episode(name, primitive_enabled)
+    started = time.monotonic()
+    bridge = SimBridgeNode(parameter_overrides=[
+        Parameter('mode', value='lockstep'), Parameter('lockstep_timeout', value=0.05)])
+    # A wall-clock sensor timeout well above the pauses of a loaded shared machine.
+    overrides = {'use_sim_time': use_sim_time, 'enabled': primitive_enabled,
+                 'sensor_timeout': 0.5}
+    overrides.update(reflex_overrides)
+    reflex = ReflexNode(parameter_overrides=[Parameter(k, value=v)
+                                             for k, v in overrides.items()])
+    recorder = rclpy.create_node('e2e_recorder')
+    state = {'recording': False}
+    raw_truth = []
+
+    def on_truth(msg: Odometry):
+        if state['recording']:
+            p, v = msg.pose.pose.position, msg.twist.twist.linear
+            q = msg.pose.pose.orientation
+            t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            raw_truth.append((t, p.x, v.x, 2.0 * math.atan2(q.y, q.w),
+                              msg.twist.twist.angular.y, p.z))
+            if not math.isnan(episode.reset_stamp) and t >= episode.reset_stamp:
+                episode.truth.append(raw_truth[-1])
+
+    def on_disturbance(msg):
+        if state['recording']:
+            episode.disturbances.append(dict(zip(DISTURBANCE_LABELS, msg.data)))
+
+    def on_command(msg):
+        if state['recording']:
+            episode.commands.append(list(msg.data))
+
+    recorder.create_subscription(Odometry, '/sim_bridge/ground_truth', on_truth, RELIABLE)
+    recorder.create_subscription(Float64MultiArray, '/disturbance_classifier/disturbance',
+                                 on_disturbance, RELIABLE)
+    recorder.create_subscription(Float64MultiArray, '/effort_controller/commands',
+                                 on_command, RELIABLE)
+    recorder.create_subscription(JointTrajectory, '/primitive_generator/plan',
+                                 lambda m: state['recording'] and episode.plans.append(m),
+                                 LATCHED)
+    reset = recorder.create_client(Trigger, '/sim_bridge/reset')
+    executor = SingleThreadedExecutor()
+    nodes = [bridge, recorder] + reflex.nodes()
+    for node in nodes:
+        executor.add_node(node)
+
+    def spin_until(predicate, limit):
+        deadline = time.monotonic() + limit
+        while not predicate() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
+        return predicate()
+
+    try:
+        # Standing under the reflex first (also lets discovery finish).
+        assert spin_until(lambda: reflex.sensor_input.ticks > settle * 1000, wall_limit / 4), \
+            'the reflex never ticked'
+        bridge.set_parameters([Parameter(k, value=v) for k, v in SCENARIOS[name].items()])
+        assert spin_until(reset.service_is_ready, 10.0)
+        reflex.tick_log = []
+        state['recording'] = True
+        future = reset.call_async(Trigger.Request())
+        assert spin_until(future.done, 10.0) and future.result().success
+        # 'reset to standing at t = <sim time> s ...': the pushed state's stamp.
+        episode.reset_stamp = float(re.search(r'at t = ([0-9.]+) s',
+                                              future.result().message).group(1)) - 5e-4
+        episode.truth = [r for r in raw_truth if r[0] >= episode.reset_stamp]
+        sent_before = reflex.generator.command.sent + reflex.lqr.command.sent
+
+        def done():
+            if not episode.truth:
+                return False
+            last = episode.truth[-1]
+            return last[0] - episode.reset_stamp >= duration or abs(last[3]) > 1.35
+        spin_until(done, wall_limit)
+        state['recording'] = False
+        spin_until(lambda: False, 0.1)  # drain what is in flight
+        episode.ticks = [t for t in reflex.tick_log if t[0] >= episode.reset_stamp]
+        episode.violations = reflex.commands_per_tick_violations
+        episode.sent = reflex.generator.command.sent + reflex.lqr.command.sent - sent_before
+        # x relative to the foot: the foot stays where the reset put it (no slip at
+        # mu = 0.8); the pushed state has CoM - foot = initial_x.
+        foot_x = episode.truth[0][1] - SCENARIOS[name].get('initial_x', 0.0)
+        episode.truth = [(t, x - foot_x, x_dot, theta, rate, z)
+                         for t, x, x_dot, theta, rate, z in episode.truth]
+        evaluate(episode, reflex.classifier.config.shared.lipfm.omega)
+        episode.config = reflex.generator.config
+        episode.clock_now = reflex.get_clock().now().nanoseconds * 1e-9
+    finally:
+        episode.wall_time = time.monotonic() - started
+        for node in nodes:
+            executor.remove_node(node)
+            node.destroy_node()
+    return episode
