@@ -1,9 +1,9 @@
 """
 ``primitive_generator``: plans the hip-torque primitive and streams it.
 
-On a disturbance (in-process from the classifier in ``reflex_node``, or the
-``disturbance`` topic when standalone, default
-``/disturbance_classifier/disturbance``) it solves T, a, b from the frozen
+On a disturbance (in-process from the classifier in ``reflex_node``; when
+standalone, on ``/disturbance_classifier/disturbance`` as it arrives) it
+solves T, a, b from the frozen
 initial state (``hip_reflex.solver.solve_primitive``, kind ``'auto'``),
 publishes the plan on ``~/plan`` and ``~/active`` = true, and while the
 primitive runs it sends, in every tick, the effort command: hips
@@ -128,7 +128,6 @@ class PrimitiveGenerator(Node):
         self._plan_pub = self.create_publisher(JointTrajectory, '~/plan', LATCHED_QOS)
         self._active_pub = self.create_publisher(Bool, '~/active', LATCHED_QOS)
         self.plan: Optional[ActivePlan] = None
-        self._pending: Optional[DisturbanceReport] = None
         self._publish_active(False)
         self.diagnostics.set_level(diag.OK, 'standing: no primitive')
         self.sensor_input = None
@@ -137,7 +136,8 @@ class PrimitiveGenerator(Node):
             self.sensor_input = SensorInput(
                 self, make_estimator(config.model), lambda: self.config.shared.tick,
                 self.diagnostics, self._standalone_tick, self.on_stale)
-            self.create_subscription(Float64MultiArray, 'disturbance', self._on_disturbance_msg,
+            self.create_subscription(Float64MultiArray, '/disturbance_classifier/disturbance',
+                                     self._on_disturbance_msg,
                                      QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
 
     @property
@@ -283,18 +283,21 @@ class PrimitiveGenerator(Node):
         return msg
 
     def _standalone_tick(self, tick) -> None:
-        report, self._pending = self._pending, None
         if self.diagnostics.level == diag.STALE:
             self.diagnostics.set_level(diag.OK, 'sensors back')
-        self.step(tick, report)
+        self.step(tick)
 
     def _on_disturbance_msg(self, msg: Float64MultiArray) -> None:
+        """Standalone: plan at once (published now, commanded from the next tick)."""
         try:
-            self._pending = DisturbanceReport.from_msg(msg)
+            report = DisturbanceReport.from_msg(msg)
         except (ValueError, TypeError) as exc:
             self.diagnostics.count('malformed_disturbance')
             self.get_logger().warning(f'dropped a malformed disturbance: {exc}',
                                       throttle_duration_sec=5.0)
+            return
+        if self.config.enabled:
+            self._plan(report)
 
 
 def _planned_efforts(model, report, config, tau: float):
