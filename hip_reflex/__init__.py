@@ -1,1 +1,26 @@
-"""Push-recovery reflex for a standing point-foot biped using hip torque only."""
+"""
+Push-recovery reflex for a standing point-foot biped using hip torque only.
+
+The top-level package exports the ROS-free reflex mathematics (paper
+sections 3-4, DESIGN.md section 4); importing it pulls in numpy and scipy
+only (no rclpy, pybullet or matplotlib).
+
+"""
+
+from hip_reflex.errors import InvalidParameter, InvalidState, UnrecoverableDisturbance
+from hip_reflex.limits import friction_peak, pitch_peak
+from hip_reflex.lipfm import (advance_constant_torque, as_state, LipfmParams, LipfmState,
+                              propagate, stable_offset)
+from hip_reflex.posture import posture_lambda, posture_sign, posture_t_min
+from hip_reflex.primitives import KINDS, Primitive
+from hip_reflex.solver import (default_max_duration, pratt_duration, solve_primitive,
+                               solve_universal, stb_duration, switch_fractions)
+from hip_reflex.table1 import classify_disturbance, Disturbance
+
+__all__ = [
+    'Disturbance', 'InvalidParameter', 'InvalidState', 'KINDS', 'LipfmParams', 'LipfmState',
+    'Primitive', 'UnrecoverableDisturbance', 'advance_constant_torque', 'as_state',
+    'classify_disturbance', 'default_max_duration', 'friction_peak', 'pitch_peak',
+    'posture_lambda', 'posture_sign', 'posture_t_min', 'pratt_duration', 'propagate',
+    'solve_primitive', 'solve_universal', 'stable_offset', 'stb_duration', 'switch_fractions',
+]
