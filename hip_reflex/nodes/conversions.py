@@ -11,24 +11,31 @@ message it cannot read at all (the callbacks count and drop those).
 
 import math
 
-from builtin_interfaces.msg import Time
 from hip_reflex.estimator import Estimator, ImuSample, JointSample
 from hip_reflex.nodes.layouts import labelled_array, STATE_LABELS
 from hip_reflex.robot_model import RobotModel
+from rclpy.duration import Duration
+from rclpy.time import Time
 from std_msgs.msg import Float64MultiArray
 
 
-def stamp_to_seconds(stamp: Time) -> float:
+def stamp_to_seconds(stamp) -> float:
     """Return a ``builtin_interfaces/Time`` as seconds [s]."""
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-def stamp_to_msg(seconds: float) -> Time:
-    """Return seconds [s] as ``builtin_interfaces/Time`` (nanosecond rounding)."""
-    if not math.isfinite(seconds):
-        raise ValueError(f'stamp must be finite, got {seconds!r}')
-    total = int(round(seconds * 1e9))
-    return Time(sec=total // 1_000_000_000, nanosec=total % 1_000_000_000)
+def stamp_to_msg(seconds: float):
+    """Return seconds [s] >= 0 as ``builtin_interfaces/Time`` (nanosecond rounding)."""
+    if not math.isfinite(seconds) or seconds < 0.0:
+        raise ValueError(f'stamp must be finite and >= 0, got {seconds!r}')
+    return Time(nanoseconds=int(round(seconds * 1e9))).to_msg()
+
+
+def duration_to_msg(seconds: float):
+    """Return seconds [s] >= 0 as ``builtin_interfaces/Duration`` (nanosecond rounding)."""
+    if not math.isfinite(seconds) or seconds < 0.0:
+        raise ValueError(f'duration must be finite and >= 0, got {seconds!r}')
+    return Duration(nanoseconds=int(round(seconds * 1e9))).to_msg()
 
 
 def joint_sample_from_msg(msg) -> JointSample:

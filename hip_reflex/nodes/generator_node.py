@@ -29,13 +29,12 @@ import math
 import time
 from typing import Optional
 
-from builtin_interfaces.msg import Duration
 from hip_reflex.commander import primitive_average
 from hip_reflex.errors import UnrecoverableDisturbance
 from hip_reflex.lipfm import stable_offset
 from hip_reflex.nodes import diagnostics as diag
 from hip_reflex.nodes.commands import CommandOutput, efforts_for
-from hip_reflex.nodes.conversions import make_estimator, stamp_to_msg
+from hip_reflex.nodes.conversions import duration_to_msg, make_estimator, stamp_to_msg
 from hip_reflex.nodes.params import ParamSpec, ValidatedParameters
 from hip_reflex.nodes.report import DisturbanceReport
 from hip_reflex.nodes.sensor_input import SensorInput
@@ -276,9 +275,7 @@ class PrimitiveGenerator(Node):
         for t, tau in zip(times, torques):
             point = JointTrajectoryPoint()
             point.effort = list(_planned_efforts(model, report, config, tau))
-            seconds = math.floor(t)
-            point.time_from_start = Duration(sec=int(seconds),
-                                             nanosec=int(round((t - seconds) * 1e9)))
+            point.time_from_start = duration_to_msg(t)
             msg.points.append(point)
         return msg
 
