@@ -26,6 +26,10 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
+            'reflex_node = hip_reflex.nodes.reflex_node:main',
+            'disturbance_classifier = hip_reflex.nodes.classifier_node:main',
+            'primitive_generator = hip_reflex.nodes.generator_node:main',
+            'lqr_fallback = hip_reflex.nodes.lqr_node:main',
             'sim_bridge = sim_bridge.node:main',
         ],
     },
