@@ -7,15 +7,17 @@ Dynamics of the simulated biped against the LIPFM (DESIGN.md 4.1-4.3).
   bang-bang-bang hip torque: the simulated state follows the LIPFM closed form
   within the tolerances below, and the mismatch shrinks with the leg mass.
 
-The knee height hold is H4's ``hip_reflex.virtual_leg.joint_efforts``; the STB
-primitive is hand-written here (a = 1/4, b = 3/4, T from a bracketed root of
-S(T) = 0 with the closed form of DESIGN.md 4.2), independent of hip_reflex's
-solver.
+The knee height hold is H4's ``hip_reflex.virtual_leg.joint_efforts``; the hip
+torque is H1's ``hip_reflex.solver.solve_primitive`` (STB, UTB). The reference
+trajectory is a test-local closed form (cosh/sinh, DESIGN.md 4.3), and the STB
+duration is cross-checked against a local bracketed root of S(T) = 0.
 """
 
 import math
 
+from hip_reflex.lipfm import LipfmParams
 from hip_reflex.robot_model import RobotModel
+from hip_reflex.solver import solve_primitive
 from hip_reflex.virtual_leg import joint_efforts
 import numpy as np
 import pytest
@@ -74,9 +76,9 @@ class Lipfm:
         return np.array([xe + (x - xe) * c + xd / w * sh, (x - xe) * w * sh + xd * c,
                          th + thd * t + 0.5 * tau / self.j * t * t, thd + tau / self.j * t])
 
-    def stb(self, s0, T, t, sign):
-        """Return (state at t, torque at t) for the STB primitive a = 1/4, b = 3/4."""
-        segs = ((0.0, 0.25 * T, sign), (0.25 * T, 0.75 * T, -sign), (0.75 * T, T, sign))
+    def bang3(self, s0, T, t, sign, a=0.25, b=0.75):
+        """Return (state at t, torque at t) for a bang-bang-bang primitive (a, b, T)."""
+        segs = ((0.0, a * T, sign), (a * T, b * T, -sign), (b * T, T, sign))
         s = np.asarray(s0, dtype=float)
         for t0, t1, sg in segs:
             tau = sg * self.tau_max
@@ -90,7 +92,7 @@ class Lipfm:
         sign = 1.0 if self.w * s0[0] + s0[1] > 0 else -1.0
 
         def s_end(T):
-            s = self.stb(s0, T, T, sign)[0]
+            s = self.bang3(s0, T, T, sign)[0]
             return self.w * s[0] + s[1]
 
         grid = np.linspace(0.01, 3.0, 300)
@@ -101,28 +103,48 @@ class Lipfm:
         raise AssertionError('no STB duration found')
 
 
-def run_stb(cfg: SimConfig, x0: float, xd0: float):
-    """Return the max |sim - LIPFM| per state over the primitive, and T."""
+def lipfm_params(cfg: SimConfig) -> LipfmParams:
+    """Return H1's LIPFM parameters of the simulated robot (whole-robot mass)."""
+    return LipfmParams(mass=cfg.total_mass, com_height=cfg.com_height,
+                       inertia=cfg.trunk_pitch_inertia, tau_max=cfg.hip_torque_limit_total,
+                       gravity=cfg.gravity)
+
+
+def run_primitive(cfg: SimConfig, s0, kind: str = 'STB'):
+    """
+    Play H1's primitive open loop on the simulator from the LIPFM state ``s0``.
+
+    Returns the max |sim - LIPFM| per state over [0, T], the max |z - z0| and
+    the primitive.
+    """
     lip = Lipfm(cfg)
-    s0 = np.array([x0, xd0, 0.0, 0.0])
-    T = lip.stb_duration(s0)
-    sign = 1.0 if lip.w * x0 + xd0 > 0 else -1.0
+    s0 = np.asarray(s0, dtype=float)
+    prim = solve_primitive(s0, lipfm_params(cfg), kind)
     model = robot_model(cfg)
     with BipedPlant(cfg) as plant:
-        obs = plant.reset(x=x0, x_dot=xd0)
+        obs = plant.reset(*s0)
         worst = np.zeros(4)
         z_dev = 0.0
-        n = int(round(T / cfg.time_step))
-        for _ in range(n):
+        for _ in range(int(round(prim.T / cfg.time_step))):
             # Torque of the primitive at mid-step (the switching times fall
             # inside steps; this halves the quantisation error).
-            tau = lip.stb(s0, T, obs.time + 0.5 * cfg.time_step, sign)[1]
+            tau = prim.torque(obs.time + 0.5 * cfg.time_step)
             obs = plant.step(efforts(model, obs, tau))
-            ref = lip.stb(s0, T, obs.time, sign)[0]
+            ref = lip.bang3(s0, prim.T, obs.time, prim.sign, prim.a, prim.b)[0]
             worst = np.maximum(worst, np.abs(lipfm_state(obs) - ref))
             z_dev = max(z_dev, abs(obs.truth.com_position_world[2] - cfg.com_height))
         assert not obs.truth.fallen
-    return worst, z_dev, T
+    return worst, z_dev, prim
+
+
+def run_stb(cfg: SimConfig, x0: float, xd0: float):
+    """Return the max |sim - LIPFM| per state over the STB primitive, and T."""
+    s0 = [x0, xd0, 0.0, 0.0]
+    worst, z_dev, prim = run_primitive(cfg, s0, 'STB')
+    assert (prim.a, prim.b) == (0.25, 0.75)
+    # H1's solver and the local bracketed root agree on T.
+    assert prim.T == pytest.approx(Lipfm(cfg).stb_duration(s0), abs=1e-9)
+    return worst, z_dev, prim.T
 
 
 def test_stb_primitive_follows_lipfm_closed_form():
@@ -140,6 +162,20 @@ def test_stb_primitive_follows_lipfm_closed_form():
     assert worst[3] < 0.015
     assert worst[0] < 0.015
     assert worst[1] < 0.08
+    assert z_dev < 1e-3
+
+
+def test_utb_primitive_follows_lipfm_in_pitch():
+    """UTB (force and torque push) from H1's solver: theta, theta_dot follow the LIPFM."""
+    cfg = SimConfig(actuator_mode='ideal')
+    worst, z_dev, prim = run_primitive(cfg, [0.0, 0.05, 0.0, 0.5], 'UTB')
+    assert prim.kind == 'UTB'
+    # Each of the 3 torque edges (aT, bT, T) falls inside a 1 ms step; sampling
+    # at mid-step leaves at most dt/2 of a 2 tau_max jump: sigma dt per edge.
+    sigma = cfg.hip_torque_limit_total / cfg.trunk_pitch_inertia
+    assert worst[3] < 3.0 * sigma * cfg.time_step
+    assert worst[2] < 0.01
+    assert worst[0] < 0.02 and worst[1] < 0.1
     assert z_dev < 1e-3
 
 
