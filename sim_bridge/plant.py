@@ -281,6 +281,9 @@ class BipedPlant:
         self._fallen = False
         self._prev_trunk_velocity = None
         self._obs = self._build_observation()
+        # Contact points exist only after a physics step: do not count the
+        # reset observation as airborne (its contact force reads zero).
+        self._airborne_time = 0.0
         return self._obs
 
     def _set_state(self, q: np.ndarray, qd: np.ndarray) -> None:
