@@ -286,3 +286,21 @@ def test_fallen_is_latched_until_reset():
         for _ in range(5):
             assert p.step([0.0, 0.0, 0.0, 0.0]).truth.fallen
         assert not p.reset().truth.fallen
+
+
+def test_episodes_are_deterministic_and_reset_leaves_no_state():
+    """Same commands from the same reset: identical trajectories, fresh or reused plant."""
+    def run(p):
+        p.reset(x_dot=0.1)
+        u = p.standing_efforts
+        out = []
+        for i in range(150):
+            obs = p.step(u + np.array([1.0, 0.0, 1.0, 0.0]) * math.sin(0.02 * i))
+            out.append(np.concatenate([obs.truth.com_position_world, obs.joints.effort,
+                                       obs.imu.linear_acceleration_body]))
+        return np.array(out)
+
+    with BipedPlant() as a, BipedPlant() as b:
+        first = run(a)
+        np.testing.assert_array_equal(run(a), first)
+        np.testing.assert_array_equal(run(b), first)
