@@ -1,0 +1,8 @@
+"""`make demo`: the push-recovery demo with its defaults (writes demo_out/)."""
+
+import sys
+
+from hip_reflex.demo import main
+
+if __name__ == '__main__':
+    sys.exit(main(sys.argv[1:]))
