@@ -55,6 +55,11 @@ DEFAULT_MAX_GROWTH = 1.0e6
 ZERO_TOL = 1.0e-12
 
 _MAX_ITER = 100
+#: Newton stops when ``|h| = |S(T)| e^{-omega T} / Phi`` is at rounding level
+#: (``S(T)`` then within ``1e-16 Phi e^{omega T}``), or the step is below
+#: ``_T_RTOL * T`` (``S`` then within about ``omega Phi _T_RTOL T``).
+_H_TOL = 1e-16
+_T_RTOL = 1e-14
 
 
 def default_max_duration(params):
@@ -280,7 +285,7 @@ def _newton(c, u0, v0, w, sigma, lo, hi, s0, params):
         T = lo + 0.5 * (hi - lo) * 0.25
     for _ in range(_MAX_ITER):
         h, dh = _residual(T, c, u0, v0, w, sigma)
-        if h == 0.0:
+        if abs(h) <= _H_TOL:
             return T
         if h > 0.0:
             lo = T
@@ -292,7 +297,7 @@ def _newton(c, u0, v0, w, sigma, lo, hi, s0, params):
                 t_new = 0.5 * (lo + hi)
         else:
             t_new = 0.5 * (lo + hi)
-        if abs(t_new - T) <= 4e-16 * T or hi - lo <= 4e-16 * hi:
+        if abs(t_new - T) <= _T_RTOL * T or hi - lo <= _T_RTOL * hi:
             return t_new
         T = t_new
     return T
