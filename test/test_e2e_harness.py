@@ -1,11 +1,12 @@
 """
 Episode runner of the end-to-end tests (no tests of its own).
 
-``run_episode`` starts, in this process and on ONE executor, the simulator
-(``sim_bridge.node.SimBridgeNode`` in lockstep: it steps once a command
-arrived) and the composed reflex (``ReflexNode``), lets the reflex hold the
-robot standing, then sets the scenario as the bridge's reset perturbation and
-calls ``/sim_bridge/reset``:
+``run_episode`` starts the simulator as a subprocess (``sim_bridge`` in
+lockstep: it steps once a command arrived; a process of its own so that it
+runs on the other core) and, in this process on ONE executor, the composed
+reflex (``ReflexNode``) and a recorder; it lets the reflex hold the robot
+standing, then sets the scenario as the bridge's reset perturbation (its
+parameter service) and calls ``/sim_bridge/reset``:
 the robot is in the pushed state at once (DESIGN.md 6).  ``use_sim_time``
 puts the reflex on the bridge's ``/clock`` (it costs a callback per step and
 node, so only some episodes use it).  It records, over
@@ -17,13 +18,20 @@ Everything is bounded in simulated and in wall-clock time.
 
 from dataclasses import dataclass, field
 import math
+from pathlib import Path
 import re
+import subprocess
+import sys
+import tempfile
 import time
 from typing import List, Optional
 
 from hip_reflex.nodes.layouts import DISTURBANCE_LABELS
 from hip_reflex.nodes.reflex_node import ReflexNode
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -111,15 +119,40 @@ def evaluate(episode: Episode, omega: float, fall_pitch: float = 1.3) -> None:
         episode.recovery_time = last_bad - episode.reset_stamp
 
 
+def bridge_command(*ros_args):
+    """Return the command line of ``sim_bridge`` from the copy of the package under test."""
+    import sim_bridge
+    root = str(Path(sim_bridge.__file__).resolve().parents[1])
+    code = (f'import sys; sys.path.insert(0, {root!r}); '
+            'from sim_bridge.node import main; sys.exit(main())')
+    return [sys.executable, '-c', code, '--ros-args', *ros_args]
+
+
+def set_remote(node, spin_until, target, values):
+    """Set double parameters of another node through its set_parameters service."""
+    client = node.create_client(SetParameters, f'/{target}/set_parameters')
+    assert spin_until(client.service_is_ready, 20.0), f'no /{target}/set_parameters'
+    request = SetParameters.Request(parameters=[
+        ParameterMsg(name=k, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                  double_value=float(v)))
+        for k, v in values.items()])
+    future = client.call_async(request)
+    assert spin_until(future.done, 10.0)
+    results = future.result().results
+    assert all(r.successful for r in results), [r.reason for r in results]
+    node.destroy_client(client)
+
+
 def run_episode(name: str, primitive_enabled: bool, duration: float = 3.0,
                 wall_limit: float = 40.0, settle: float = 0.1, use_sim_time: bool = False,
                 **reflex_overrides) -> Episode:
     """Run one scenario through the graph; return the record (rclpy must be initialised)."""
-    from sim_bridge.node import SimBridgeNode
     episode = Episode(name, primitive_enabled)
     started = time.monotonic()
-    bridge = SimBridgeNode(parameter_overrides=[
-        Parameter('mode', value='lockstep'), Parameter('lockstep_timeout', value=0.05)])
+    log = tempfile.TemporaryFile(mode='w+')
+    bridge = subprocess.Popen(bridge_command('-p', 'mode:=lockstep',
+                                             '-p', 'lockstep_timeout:=0.05'),
+                              stdout=log, stderr=subprocess.STDOUT, text=True)
     # A wall-clock sensor timeout well above the pauses of a loaded shared machine.
     overrides = {'use_sim_time': use_sim_time, 'enabled': primitive_enabled,
                  'sensor_timeout': 0.5}
@@ -158,7 +191,7 @@ def run_episode(name: str, primitive_enabled: bool, duration: float = 3.0,
                                  LATCHED)
     reset = recorder.create_client(Trigger, '/sim_bridge/reset')
     executor = SingleThreadedExecutor()
-    nodes = [bridge, recorder] + reflex.nodes()
+    nodes = [recorder] + reflex.nodes()
     for node in nodes:
         executor.add_node(node)
 
@@ -170,9 +203,12 @@ def run_episode(name: str, primitive_enabled: bool, duration: float = 3.0,
 
     try:
         # Standing under the reflex first (also lets discovery finish).
-        assert spin_until(lambda: reflex.sensor_input.ticks > settle * 1000, wall_limit / 4), \
-            'the reflex never ticked'
-        bridge.set_parameters([Parameter(k, value=v) for k, v in SCENARIOS[name].items()])
+        ticked = spin_until(lambda: reflex.sensor_input.ticks > settle * 1000 or
+                            bridge.poll() is not None, wall_limit / 2)
+        if not ticked or bridge.poll() is not None:
+            log.seek(0)
+            raise AssertionError(f'the reflex never ticked; sim_bridge said:\n{log.read()}')
+        set_remote(recorder, spin_until, 'sim_bridge', SCENARIOS[name])
         assert spin_until(reset.service_is_ready, 10.0)
         reflex.tick_log = []
         state['recording'] = True
@@ -208,4 +244,11 @@ def run_episode(name: str, primitive_enabled: bool, duration: float = 3.0,
         for node in nodes:
             executor.remove_node(node)
             node.destroy_node()
+        bridge.terminate()
+        try:
+            bridge.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            bridge.kill()
+            bridge.wait(timeout=10)
+        log.close()
     return episode

@@ -298,6 +298,12 @@ def test_parameters_rejected_with_reason_and_lqr_recomputed(rig):
     assert result.successful, result.reason
     assert np.array(reflex.lqr.config.gain) == pytest.approx(lqr_gain(h.model, q, 0.2),
                                                              rel=1e-6)
+    # No weight on the pitch: no stabilising gain, refused, the old K kept.
+    result = set_remote(h, 'lqr_fallback', 'q', [100.0, 20.0, 0.0, 0.0])
+    assert not result.successful and 'q' in result.reason
+    assert reflex.lqr.get_parameter('q').value.tolist() == q
+    assert np.array(reflex.lqr.config.gain) == pytest.approx(lqr_gain(h.model, q, 0.2),
+                                                             rel=1e-6)
 
 
 def test_start_up_values_are_validated():

@@ -20,8 +20,10 @@ composed ``reflex_node`` has exactly one, each standalone node has its own.
   The tick callback then runs the whole control path (sensor message in,
   effort command out) in this one callback.
 * A watchdog timer on the *steady* clock (so it fires even when a simulated
-  ``/clock`` stops) at ``control_rate`` declares STALE once either sensor has
-  been silent for ``sensor_timeout`` and calls ``on_stale`` every period;
+  ``/clock`` stops) at ``control_rate``, but no faster than five checks per
+  ``sensor_timeout`` (each check costs a pass of the executor, which the
+  control path would wait for), declares STALE once either sensor has been
+  silent for ``sensor_timeout`` and calls ``on_stale`` every period;
   the first good tick after that calls ``on_resume``.
 * A malformed message never raises out of a callback: it is counted
   (``malformed_joint_states``, ``malformed_imu``) and dropped; samples the
@@ -115,12 +117,13 @@ class SensorInput:
         self._estimator = estimator
 
     def restart_watchdog(self) -> None:
-        """(Re)create the watchdog timer at the current control rate."""
+        """(Re)create the watchdog timer (period: see the module docstring)."""
         if self._watchdog is not None:
             self._node.destroy_timer(self._watchdog)
+        config = self._tick_config()
+        period = max(1.0 / config.control_rate, config.sensor_timeout / 5.0)  # [s]
         self._watchdog = self._node.create_timer(
-            1.0 / self._tick_config().control_rate, self._check_stale,
-            clock=Clock(clock_type=ClockType.STEADY_TIME))
+            period, self._check_stale, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # ------------------------------------------------------------------ callbacks
     def _on_imu(self, msg: Imu) -> None:
