@@ -33,6 +33,8 @@ from hip_reflex.episode import Episode, Push
 from hip_reflex.scenarios import CONTROLLERS, plan_runs, ScenarioError, SCENARIOS
 
 DEFAULT_OUT = 'demo_out'
+#: Simulated time after each push [s]: the slowest paper recovery (~2.7 s) + settling.
+DEFAULT_DURATION = 3.5
 #: Most snapshot frames per strip (two rows of eight).
 MAX_FRAMES = 16
 
@@ -55,8 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
                         'velocity [m/s], trunk rate [rad/s], trunk pitch [rad]')
     parser.add_argument('--out', default=DEFAULT_OUT, help='output directory (default: '
                         f'{DEFAULT_OUT})')
-    parser.add_argument('--duration', type=float, default=4.0,
-                        help='simulated seconds after the push (default: 4.0)')
+    parser.add_argument('--duration', type=float, default=DEFAULT_DURATION,
+                        help='simulated seconds after the push (default: '
+                        f'{DEFAULT_DURATION})')
     parser.add_argument('--wall-limit', type=float, default=90.0,
                         help='longest wall-clock time of one episode [s] (default: 90)')
     parser.add_argument('--gui', action='store_true',
@@ -117,7 +120,7 @@ def _progress(i: int, n: int, episode: Episode) -> str:
 
 def run_demo(scenarios: Optional[Sequence[str]] = None,
              controllers: Optional[Sequence[str]] = None, push: Optional[Push] = None,
-             out_dir='demo_out', duration: float = 4.0, wall_limit: float = 90.0,
+             out_dir=DEFAULT_OUT, duration: float = DEFAULT_DURATION, wall_limit: float = 90.0,
              gui: bool = False, launch: str = 'subprocess', snapshots: bool = True,
              stream=sys.stdout) -> List[Episode]:
     """

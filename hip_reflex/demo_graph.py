@@ -59,7 +59,7 @@ REFLEX_NODES = ('reflex_node', 'disturbance_classifier', 'primitive_generator',
 FALL_PITCH = 1.3  # [rad]
 FALL_HEIGHT = 0.2  # [m]
 #: Standing time under the reflex before the push [s of sim time].
-SETTLE = 0.3
+SETTLE = 0.5
 
 
 class GraphError(RuntimeError):
@@ -128,6 +128,25 @@ def reflex_params_file() -> Optional[Path]:
 def _ros_value(value) -> str:
     if isinstance(value, bool):
         return 'true' if value else 'false'
+    return str(value)
+
+
+def _params_yaml(values: dict) -> str:
+    """Return a ROS params file setting ``values`` for ``/**`` and each reflex node."""
+    lines = []
+    for section in ('/**',) + REFLEX_NODES:
+        lines += [f"'{section}':" if section == '/**' else f'{section}:', '  ros__parameters:']
+        lines += [f'    {k}: {_yaml_value(v)}' for k, v in values.items()]
+    return '\n'.join(lines) + '\n'
+
+
+def _yaml_value(value) -> str:
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, str):
+        return f"'{value}'"
     return str(value)
 
 
@@ -306,8 +325,11 @@ class GraphEpisodeRunner:
         args = ['--ros-args']
         if params_file is not None:
             args += ['--params-file', str(params_file)]
-        for k, v in reflex_params.items():
-            args += ['-p', f'{k}:={_ros_value(v)}']
+        # A second params file, for every node by name: a node-named section of the
+        # first file would win over a plain `-p` (which is `/**`).
+        overrides = self.log_dir / 'reflex_overrides.yaml'
+        overrides.write_text(_params_yaml(reflex_params))
+        args += ['--params-file', str(overrides)]
         procs.start('reflex_node',
                     _executable('reflex_node', 'hip_reflex.nodes.reflex_node') + args,
                     self.log_dir)
