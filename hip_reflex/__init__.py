@@ -7,10 +7,12 @@ only (no rclpy, pybullet or matplotlib).
 
 """
 
+from hip_reflex.batch import BatchSolution, solve_primitives_batch
 from hip_reflex.errors import InvalidParameter, InvalidState, UnrecoverableDisturbance
 from hip_reflex.limits import friction_peak, pitch_peak
 from hip_reflex.lipfm import (advance_constant_torque, as_state, LipfmParams, LipfmState,
                               propagate, stable_offset)
+from hip_reflex.lqr import closed_loop_eigenvalues, design_lqr, lipfm_matrices, lqr_torque
 from hip_reflex.posture import posture_lambda, posture_sign, posture_t_min
 from hip_reflex.primitives import KINDS, Primitive
 from hip_reflex.solver import (default_max_duration, pratt_duration, solve_primitive,
@@ -18,9 +20,11 @@ from hip_reflex.solver import (default_max_duration, pratt_duration, solve_primi
 from hip_reflex.table1 import classify_disturbance, Disturbance
 
 __all__ = [
-    'Disturbance', 'InvalidParameter', 'InvalidState', 'KINDS', 'LipfmParams', 'LipfmState',
-    'Primitive', 'UnrecoverableDisturbance', 'advance_constant_torque', 'as_state',
-    'classify_disturbance', 'default_max_duration', 'friction_peak', 'pitch_peak',
-    'posture_lambda', 'posture_sign', 'posture_t_min', 'pratt_duration', 'propagate',
-    'solve_primitive', 'solve_universal', 'stable_offset', 'stb_duration', 'switch_fractions',
+    'BatchSolution', 'Disturbance', 'InvalidParameter', 'InvalidState', 'KINDS', 'LipfmParams',
+    'LipfmState', 'Primitive', 'UnrecoverableDisturbance', 'advance_constant_torque', 'as_state',
+    'classify_disturbance', 'closed_loop_eigenvalues', 'default_max_duration', 'design_lqr',
+    'friction_peak', 'lipfm_matrices', 'lqr_torque', 'pitch_peak', 'posture_lambda',
+    'posture_sign', 'posture_t_min', 'pratt_duration', 'propagate', 'solve_primitive',
+    'solve_primitives_batch', 'solve_universal', 'stable_offset', 'stb_duration',
+    'switch_fractions',
 ]

@@ -43,7 +43,7 @@ def lipfm_matrices(params):
         raise InvalidParameter(f'params must be a LipfmParams, got {params!r}')
     a_mat = np.zeros((4, 4))
     a_mat[0, 1] = 1.0
-    a_mat[1, 0] = params.omega ** 2
+    a_mat[1, 0] = params.gravity / params.com_height  # omega^2
     a_mat[2, 3] = 1.0
     b_mat = np.array([[0.0], [-1.0 / (params.mass * params.com_height)], [0.0],
                       [1.0 / params.inertia]])
