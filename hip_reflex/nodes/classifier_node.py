@@ -18,9 +18,9 @@ from dataclasses import dataclass
 from typing import Optional
 
 from hip_reflex.detector import DetectorConfig, PushDetector
-from hip_reflex.lipfm import stable_offset
 from hip_reflex.nodes import diagnostics as diag
 from hip_reflex.nodes.conversions import make_estimator, state_to_msg
+from hip_reflex.nodes.layouts import LabelledArray, STATE_LABELS
 from hip_reflex.nodes.params import ParameterRejected, ParamSpec, ValidatedParameters
 from hip_reflex.nodes.report import DisturbanceReport
 from hip_reflex.nodes.sensor_input import SensorInput
@@ -111,6 +111,7 @@ class DisturbanceClassifier(Node):
                                               self._on_config)
         self._detector = self._make_detector(self.config)
         self._state_pub = self.create_publisher(Float64MultiArray, '~/state', 10)
+        self._state_msg = LabelledArray(STATE_LABELS)
         self._disturbance_pub = self.create_publisher(
             Float64MultiArray, '~/disturbance',
             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
@@ -142,7 +143,8 @@ class DisturbanceClassifier(Node):
     def step(self, tick) -> Optional[DisturbanceReport]:
         """Run the detector on this tick; return the report of a new push, else None."""
         config = self.config
-        s_now = stable_offset(tick.estimate.lipfm_state(), config.shared.lipfm)  # [m/s]
+        est = tick.estimate
+        s_now = config.shared.lipfm.omega * est.x + est.x_dot  # S = omega x + x_dot [m/s]
         self._last_tick = (tick, s_now)
         try:
             event = self._detector.update(tick.estimate)
@@ -177,7 +179,8 @@ class DisturbanceClassifier(Node):
         """Publish the tick's estimated state (after the command is out)."""
         if self._last_tick is not None:
             tick, s_now = self._last_tick
-            self._state_pub.publish(state_to_msg(tick.stamp, tick.estimate, s_now))
+            self._state_pub.publish(state_to_msg(tick.stamp, tick.estimate, s_now,
+                                                 self._state_msg))
             self._last_tick = None
 
     def on_stale(self, silent: float) -> None:

@@ -10,9 +10,10 @@ message it cannot read at all (the callbacks count and drop those).
 """
 
 import math
+from typing import Optional
 
 from hip_reflex.estimator import Estimator, ImuSample, JointSample
-from hip_reflex.nodes.layouts import labelled_array, STATE_LABELS
+from hip_reflex.nodes.layouts import LabelledArray, labelled_array, STATE_LABELS
 from hip_reflex.robot_model import RobotModel
 from rclpy.duration import Duration
 from rclpy.time import Time
@@ -59,7 +60,11 @@ def make_estimator(model: RobotModel) -> Estimator:
     return Estimator(model)
 
 
-def state_to_msg(stamp: float, estimate, stable_offset: float) -> Float64MultiArray:
-    """Return the labelled ``~/state`` array (``STATE_LABELS``)."""
-    return labelled_array(STATE_LABELS, (stamp, estimate.x, estimate.x_dot, estimate.theta,
-                                         estimate.theta_dot, estimate.z, stable_offset))
+def state_to_msg(stamp: float, estimate, stable_offset: float,
+                 out: Optional[LabelledArray] = None) -> Float64MultiArray:
+    """Return the labelled ``~/state`` array (``STATE_LABELS``); reuse ``out`` if given."""
+    values = (stamp, estimate.x, estimate.x_dot, estimate.theta, estimate.theta_dot,
+              estimate.z, stable_offset)
+    if out is not None:
+        return out.fill(values)
+    return labelled_array(STATE_LABELS, values)

@@ -31,7 +31,6 @@ from typing import Optional
 
 from hip_reflex.commander import primitive_average
 from hip_reflex.errors import UnrecoverableDisturbance
-from hip_reflex.lipfm import stable_offset
 from hip_reflex.nodes import diagnostics as diag
 from hip_reflex.nodes.commands import CommandOutput, efforts_for
 from hip_reflex.nodes.conversions import duration_to_msg, make_estimator, stamp_to_msg
@@ -179,7 +178,8 @@ class PrimitiveGenerator(Node):
             period = 1.0 / self.config.shared.tick.control_rate
             tau = primitive_average(plan.primitive, elapsed, elapsed + period)
         else:
-            s_now = stable_offset(tick.estimate.lipfm_state(), self.config.shared.lipfm)
+            est = tick.estimate
+            s_now = self.config.shared.lipfm.omega * est.x + est.x_dot  # [m/s]
             if abs(s_now) < self.config.unrecoverable_exit_s:  # captured: LQR from here
                 self._finish()
                 return False

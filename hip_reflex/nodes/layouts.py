@@ -39,6 +39,27 @@ def labelled_array(labels: Sequence[str], values: Sequence[float]) -> Float64Mul
     return Float64MultiArray(layout=layout, data=[float(v) for v in values])
 
 
+class LabelledArray:
+    """
+    A reusable labelled Float64MultiArray (the layout is built once).
+
+    ``fill(values)`` returns the same message with new data: for topics
+    published every tick, where building 7 ``MultiArrayDimension`` messages
+    would cost more than the rest of the publication.
+    """
+
+    def __init__(self, labels: Sequence[str]):
+        self._msg = labelled_array(labels, [0.0] * len(labels))
+        self._size = len(labels)
+
+    def fill(self, values: Sequence[float]) -> Float64MultiArray:
+        """Return the message holding ``values`` (as many as labels)."""
+        if len(values) != self._size:
+            raise LayoutMismatch(f'{len(values)} values for {self._size} labels')
+        self._msg.data = [float(v) for v in values]
+        return self._msg
+
+
 def read_labelled(msg: Float64MultiArray, labels: Sequence[str]) -> Dict[str, float]:
     """
     Return ``{label: value}`` after checking the layout is ``labels``.

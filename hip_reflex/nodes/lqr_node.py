@@ -2,7 +2,8 @@
 ``lqr_fallback``: holds balance while standing and after each primitive.
 
 Saturated LQR on the LIPFM (paper Eq. 39): ``tau = clip(-K s, +-tau_max)``
-with ``s = [x, x_dot, theta, theta_dot]`` (``hip_reflex.lqr.lqr_torque``) and
+with ``s = [x, x_dot, theta, theta_dot]`` (the law of
+``hip_reflex.lqr.lqr_torque``, see :func:`saturated_torque`) and
 ``K`` from the ``q`` (diagonal of Q) and ``r`` parameters
 (``hip_reflex.lqr.design_lqr``, recomputed when
 either changes; a Q/R that gives no stabilising gain is refused).  Knees: the
@@ -24,7 +25,7 @@ the sensors return.
 from dataclasses import dataclass
 from typing import Callable, Optional, Tuple
 
-from hip_reflex.lqr import design_lqr, lqr_torque
+from hip_reflex.lqr import design_lqr
 from hip_reflex.nodes import diagnostics as diag
 from hip_reflex.nodes.commands import CommandOutput, efforts_for
 from hip_reflex.nodes.conversions import make_estimator, stamp_to_seconds
@@ -81,6 +82,21 @@ def lqr_config_from(values) -> LqrConfig:
     if gain.shape != (4,) or not np.all(np.isfinite(gain)):
         raise ParameterRejected(f'q/r: LQR gain is not 4 finite numbers: {gain!r}')
     return LqrConfig(shared=shared, q=q, r=r, gain=tuple(float(k) for k in gain))
+
+
+def saturated_torque(gain, estimate, tau_max: float) -> float:
+    """
+    Return ``clip(-K s, -tau_max, tau_max)`` [N m] for the estimate (paper Eq. 39).
+
+    The law of ``hip_reflex.lqr.lqr_torque`` on plain floats: that function
+    validates its inputs with numpy on every call (tens of microseconds), while
+    here K was validated once when designed and the estimate is finite by
+    construction; this runs in the control path of every tick.  The tests
+    check both give the same torque.
+    """
+    tau = -(gain[0] * estimate.x + gain[1] * estimate.x_dot + gain[2] * estimate.theta
+            + gain[3] * estimate.theta_dot)
+    return tau_max if tau > tau_max else (-tau_max if tau < -tau_max else tau)
 
 
 class LqrFallback(Node):
@@ -148,7 +164,7 @@ class LqrFallback(Node):
             return False
         config = self.config
         model = config.shared.model
-        tau = lqr_torque(config.gain, est.lipfm_state(), config.shared.lipfm.tau_max)
+        tau = saturated_torque(config.gain, est, config.shared.lipfm.tau_max)
         self.command.publish(efforts_for(model, tau, est, config.shared.height_gains), model)
         return True
 
