@@ -13,7 +13,7 @@ import math
 from typing import Optional
 
 from hip_reflex.estimator import Estimator, ImuSample, JointSample
-from hip_reflex.nodes.layouts import LabelledArray, labelled_array, STATE_LABELS
+from hip_reflex.nodes.layouts import labelled_array, LabelledArray, STATE_LABELS
 from hip_reflex.robot_model import RobotModel
 from rclpy.duration import Duration
 from rclpy.time import Time
