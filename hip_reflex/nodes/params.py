@@ -147,7 +147,7 @@ ROBOT_FIELDS: Dict[str, str] = {
 TICK_SPECS: Tuple[ParamSpec, ...] = (
     ParamSpec('control_rate', 1000.0, 'Upper bound of the command rate; a /joint_states '
               'message closer than 0.9/control_rate to the last tick is skipped; also the '
-              'rate of the stale watchdog', 'Hz', 1.0, 10000.0),
+              'stale watchdog rate (at most 5 checks per sensor_timeout)', 'Hz', 1.0, 10000.0),
     ParamSpec('sensor_timeout', 0.05, 'No /joint_states or /imu/data for this long (steady '
               'clock) means STALE: the safe command goes out', 's', 1.0e-3, 10.0),
 )
