@@ -116,6 +116,10 @@ def test_standing_commands_values_order_and_names(rig):
     assert out[0][0] == pytest.approx(-tau / 2, rel=1e-6)
     assert out[0][2] == pytest.approx(-tau / 2, rel=1e-6)
     assert not h.disturbances
+    for name in ('reflex_node', 'disturbance_classifier', 'primitive_generator',
+                 'lqr_fallback'):
+        assert h.spin_until(lambda: h.last_status(name) is not None, 3.0), name
+        assert h.last_status(name).level == b'\x00', (name, h.last_status(name).message)
 
 
 def test_command_rate_is_bounded_by_control_rate(rig):
@@ -351,3 +355,36 @@ def test_fast_saturated_law_equals_the_library_law():
                              z=0.4, z_dot=0.0)
         assert saturated_torque(gain, est, 20.0) == pytest.approx(
             lqr_torque(gain, LipfmState(x, x_dot, theta, rate), 20.0), abs=1e-12)
+
+
+def test_new_push_during_a_primitive_is_replanned_from_its_state(rig):
+    reflex, h = rig
+    model = h.model
+    _, _, omega, phi, _ = lipfm_numbers(model)
+    for k in range(3):
+        h.tick(k * DT)
+    first = {'x': 0.0, 'x_dot': 0.1}
+    for k in range(3, 23):  # push 1 at tick 3, its primitive runs
+        h.tick(k * DT, **first)
+    second = {'x': 0.0, 'x_dot': 0.3}  # an impulsive change no hip torque explains
+    t1 = 23 * DT
+    out = h.tick(t1, **second)
+    assert len(out) == 1
+    assert h.spin_until(lambda: len(h.disturbances) == 2 and len(h.plans) >= 2, 3.0)
+    v = dict(zip(DISTURBANCE_LABELS, h.disturbances[1].data))
+    assert v['stamp [s]'] == pytest.approx(t1)
+    assert v['S0 [m/s]'] == pytest.approx(omega * second['x'] + second['x_dot'], rel=1e-9)
+    plan = h.plans[-1]
+    assert seconds(plan.header.stamp) == pytest.approx(t1)
+    times = [seconds(p.time_from_start) for p in plan.points]
+    s0 = v['S0 [m/s]']
+    e = math.exp
+    t_stb = brentq(lambda t: s0 * e(omega * t) - phi * (
+        e(omega * t) - 2 * e(0.75 * omega * t) + 2 * e(0.25 * omega * t) - 1), 1e-3, 5.0,
+        xtol=1e-12)
+    assert times[-1] == pytest.approx(t_stb, abs=2e-9)  # planned from the new state
+    for k in range(1, 10):
+        out = h.tick(t1 + k * DT, **second)
+        assert len(out) == 1
+        expected = mean_torque((t_stb / 4, 3 * t_stb / 4, t_stb), 1, 20.0, k * DT, (k + 1) * DT)
+        assert -2 * out[0][0] == pytest.approx(expected, abs=1e-6)
