@@ -215,6 +215,7 @@ class GraphEpisodeRunner:
             'push_demo', parameter_overrides=[Parameter('use_sim_time', value=True)])
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
+        self._unavailable = {}  # controller key -> why no variant applies
 
     def close(self) -> None:
         """Destroy the driver node."""
@@ -295,7 +296,9 @@ class GraphEpisodeRunner:
     # ------------------------------------------------------------------ start
     def _start(self, variant: Variant, procs: _Processes, inprocess: list) -> None:
         opts = self.options
-        bridge_params = {'mode': 'lockstep', 'lockstep_timeout': 0.05, 'gui': opts.gui}
+        # A lockstep timeout far above the reflex's tick on a loaded machine: the
+        # bridge waits for the command instead of stepping without it (deterministic).
+        bridge_params = {'mode': 'lockstep', 'lockstep_timeout': 1.0, 'gui': opts.gui}
         reflex_params = {'use_sim_time': True, 'sensor_timeout': opts.sensor_timeout}
         reflex_params.update(variant.parameters)
         params_file = reflex_params_file()
@@ -346,12 +349,17 @@ class GraphEpisodeRunner:
             Read back from the bag; empty with a note if no variant applies.
 
         """
-        reasons = []
-        for variant in controller.variants:
-            try:
-                return self._run_variant(scenario, controller, variant, bag_path, omega)
-            except VariantNotApplicable as exc:
-                reasons.append(str(exc))
+        reasons = self._unavailable.get(controller.key)
+        if reasons is None:
+            reasons = []
+            for variant in controller.variants:
+                try:
+                    return self._run_variant(scenario, controller, variant, bag_path, omega)
+                except VariantNotApplicable as exc:
+                    reasons.append(str(exc))
+            self._unavailable[controller.key] = reasons  # the same node for every scenario
+        if bag_path.exists():
+            bag_path.unlink()
         episode = Episode(scenario.key, controller.key, scenario.push, omega)
         episode.note = 'skipped: this reflex_node does not offer it (' + '; '.join(reasons) + ')'
         return episode

@@ -1,0 +1,64 @@
+"""Smoke run of the demo path in-process (one scenario, one controller) and its CLI."""
+
+import io
+import math
+
+from hip_reflex.demo import build_parser, main, run_demo
+from hip_reflex.scenarios import CONTROLLERS, plan_runs, ScenarioError, SCENARIOS
+import pytest
+
+
+def test_plan_runs_is_data_driven():
+    runs = plan_runs()
+    pairs = [(r.scenario.key, r.controller.key) for r in runs]
+    # Every controller on every scenario, except Pratt only on the STB push.
+    assert ('STB', 'pratt') in pairs and ('UTB', 'pratt') not in pairs
+    assert len(pairs) == len(SCENARIOS) * (len(CONTROLLERS) - 1) + 1
+    assert [(r.scenario.key, r.controller.key) for r in plan_runs(['UTB'], ['pratt'])] == \
+        [('UTB', 'pratt')]
+    with pytest.raises(ScenarioError, match="unknown scenario 'XYZ'"):
+        plan_runs(['XYZ'])
+    with pytest.raises(ScenarioError, match="unknown controller 'pid'"):
+        plan_runs(None, ['pid'])
+
+
+def test_cli_refuses_bad_options(capsys, monkeypatch):
+    monkeypatch.delenv('DISPLAY', raising=False)
+    assert main(['--gui']) == 2
+    assert 'needs a display' in capsys.readouterr().err
+    assert main(['--duration', '-1']) == 2
+    assert '--duration must be > 0' in capsys.readouterr().err
+    args = build_parser().parse_args(['--push', '0.01', '0.1', '0.2', '0.3'])
+    assert args.push == [0.01, 0.1, 0.2, 0.3]
+
+
+def test_demo_in_process_writes_report_pictures_and_a_complete_bag(tmp_path):
+    pytest.importorskip('rclpy')
+    pytest.importorskip('pybullet')
+    from hip_reflex.bag import read_topics
+    from hip_reflex.demo_graph import GRAPH_TOPICS
+    out = tmp_path / 'demo'
+    stream = io.StringIO()
+    (episode,) = run_demo(['ATB'], ['lqr'], out_dir=out, duration=0.4, wall_limit=60.0,
+                          launch='inprocess', stream=stream)
+    text = stream.getvalue()
+    assert '[1/1]' in text and 'ATB' in text and str(out.resolve() / 'report.md') in text
+    # The pushed state is the scenario's: trunk pitch 0.75 rad at the push.
+    assert episode.t.size > 300 and abs(episode.t[0]) < 1e-3
+    assert episode.theta[0] == pytest.approx(0.75, abs=0.01)
+    assert episode.disturbance and 'lqr' in episode.controller
+    for name in ('report.md', 'report.html', 'ATB_phase.png', 'ATB_series.png',
+                 'ATB_lqr_snapshots.png', 'bags/ATB_lqr.mcap'):
+        assert (out / name).is_file(), name
+    topics = {topic for topic, _, _ in read_topics(out / 'bags' / 'ATB_lqr.mcap')}
+    from mcap.reader import make_reader
+    with open(out / 'bags' / 'ATB_lqr.mcap', 'rb') as stream_:
+        channels = {c.topic for c in make_reader(stream_).get_summary().channels.values()}
+    assert {t for t, _ in GRAPH_TOPICS} <= channels
+    assert {'/disturbance_classifier/state', '/disturbance_classifier/disturbance',
+            '/primitive_generator/active'} <= channels
+    assert {'/joint_states', '/sim_bridge/ground_truth', '/effort_controller/commands'} <= \
+        topics
+    md = (out / 'report.md').read_text()
+    assert '| ATB | lqr |' in md and 'pitch = 0.75 rad' in md
+    assert not math.isnan(episode.wall_time)
