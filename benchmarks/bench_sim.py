@@ -65,26 +65,34 @@ def stabiliser(cfg):
 
 
 def bench_plant(mode, runs, steps):
-    """Return per-run real-time factors and all per-step wall times [s]."""
+    """
+    Return per-run real-time factors (wall and CPU time), per-step wall times [s].
+
+    The CPU-time factor (``time.process_time``; PyBullet DIRECT runs in this
+    process) excludes preemption by other processes on a shared machine.
+    """
     from sim_bridge.config import SimConfig
     from sim_bridge.plant import BipedPlant
     cfg = SimConfig(actuator_mode=mode)
     controller = stabiliser(cfg)
-    rtfs, per_step, fallen = [], [], 0
+    rtfs, cpu_rtfs, per_step, fallen = [], [], [], 0
     with BipedPlant(cfg) as plant:
         for _ in range(runs):
             obs = plant.reset(x_dot=0.05)
-            wall = 0.0
+            wall = cpu = 0.0
             for _ in range(steps):
                 u = controller(obs)
+                c0 = time.process_time()
                 t0 = time.perf_counter()
                 obs = plant.step(u)
                 dt = time.perf_counter() - t0
+                cpu += time.process_time() - c0
                 wall += dt
                 per_step.append(dt)
             fallen += bool(obs.truth.fallen)
             rtfs.append(steps * plant.time_step / wall)
-    return rtfs, per_step, fallen
+            cpu_rtfs.append(steps * plant.time_step / cpu)
+    return rtfs, cpu_rtfs, per_step, fallen
 
 
 def bench_bare(runs, steps):
@@ -126,17 +134,19 @@ def main(argv=None):
           f'{args.runs} runs x {args.steps} steps')
     rows = []
     for mode in ('sea', 'ideal'):
-        rtfs, per_step, fallen = bench_plant(mode, args.runs, args.steps)
+        rtfs, cpu_rtfs, per_step, fallen = bench_plant(mode, args.runs, args.steps)
         us = np.asarray(per_step) * 1e6
         row = {'mode': mode, 'rtf_median': statistics.median(rtfs),
                'rtf_min': min(rtfs), 'rtf_max': max(rtfs),
+               'rtf_cpu_time_median': statistics.median(cpu_rtfs),
                'rtf_of_median_step': 1e-3 * 1e6 / float(np.median(us)),
                'step_us_median': float(np.median(us)),
                'step_us_p99': float(np.percentile(us, 99)), 'fallen_runs': fallen}
         rows.append(row)
         print(f'{mode:6s}: real-time factor median {row["rtf_median"]:.1f}x '
               f'(min {row["rtf_min"]:.1f}x, max {row["rtf_max"]:.1f}x; '
-              f'{row["rtf_of_median_step"]:.1f}x at the median step time), '
+              f'{row["rtf_of_median_step"]:.1f}x at the median step time, '
+              f'{row["rtf_cpu_time_median"]:.1f}x per CPU second), '
               f'step median {row["step_us_median"]:.1f} us, '
               f'p99 {row["step_us_p99"]:.1f} us, fallen runs {fallen}')
     bare = bench_bare(args.runs, args.steps)
@@ -159,8 +169,9 @@ def main(argv=None):
     result['load_average_1min_after'] = os.getloadavg()[0]
     result['notes'] = ('Only BipedPlant.step is timed (the stabiliser runs outside the timed '
                        'region). The machine is shared (see the load average): the real-time '
-                       'factor of a run includes preemption by other processes, the one at '
-                       'the median step time mostly does not. Medians over runs.')
+                       'factor of a run includes preemption by other processes; the ones at '
+                       'the median step time and per CPU second (process_time) mostly do '
+                       'not. Medians over runs.')
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(result, indent=2))
