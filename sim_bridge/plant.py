@@ -86,6 +86,17 @@ class GroundTruth:
     foot_contact_force_world: np.ndarray
     fallen: bool
 
+    @property
+    def lipfm_state(self) -> np.ndarray:
+        """
+        Return the LIPFM state ``(x, x_dot, theta, theta_dot)`` from the truth.
+
+        ``x`` = CoM x minus foot-centre x [m], ``x_dot`` = CoM x velocity [m/s]
+        (the foot is at rest while standing), pitch [rad] and rate [rad/s].
+        """
+        return np.array([self.com_position_world[0] - self.foot_position_world[0],
+                         self.com_velocity_world[0], self.trunk_pitch, self.trunk_pitch_rate])
+
 
 @dataclass(frozen=True)
 class Observation:

@@ -98,7 +98,8 @@ def test_imu_quaternion_matches_pitch(plant, theta):
 
 
 def test_reset_velocity_perturbation(plant):
-    obs = plant.reset(x_dot=0.2, theta_dot=0.5)
+    obs = plant.reset(x=0.004, x_dot=0.2, theta=0.1, theta_dot=0.5)
+    np.testing.assert_allclose(obs.truth.lipfm_state, [0.004, 0.2, 0.1, 0.5], atol=1e-6)
     assert obs.truth.com_velocity_world[0] == pytest.approx(0.2, abs=1e-9)
     assert obs.truth.com_velocity_world[2] == pytest.approx(0.0, abs=1e-9)
     assert obs.truth.trunk_pitch_rate == pytest.approx(0.5, abs=1e-12)
