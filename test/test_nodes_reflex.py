@@ -215,8 +215,15 @@ def test_unrecoverable_push_best_effort_and_error(rig):
     assert float(values['last_s0']) == pytest.approx(1.3 * phi, rel=1e-6)
     assert int(values['unrecoverable_pushes']) == 1
     assert dict(zip(DISTURBANCE_LABELS, h.disturbances[0].data))['recoverable [1/0]'] == 0
-    out = h.tick(8 * DT)  # it keeps running
+    out = h.tick(8 * DT)  # it keeps running; S = 0: captured, the best effort ends
     assert len(out) == 1
+    assert h.spin_until(lambda: h.last_status('primitive_generator').level == b'\x01', 3.0)
+    assert 'required a step' in h.last_status('primitive_generator').message
+    assert h.last_status('disturbance_classifier').level == b'\x02'
+    for k in range(9, 60):  # standing again for longer than detection.clear_hold
+        h.tick(k * DT)
+    assert h.spin_until(lambda: h.last_status('disturbance_classifier').level == b'\x00', 3.0)
+    assert 'armed' in h.last_status('disturbance_classifier').message
 
 
 def test_small_margin_warns_with_key_values(rig):

@@ -146,6 +146,7 @@ class DisturbanceClassifier(Node):
         est = tick.estimate
         s_now = config.shared.lipfm.omega * est.x + est.x_dot  # S = omega x + x_dot [m/s]
         self._last_tick = (tick, s_now)
+        was_armed = self._detector.armed
         try:
             event = self._detector.update(tick.estimate)
         except ValueError as exc:  # non-finite estimate: never used
@@ -153,6 +154,8 @@ class DisturbanceClassifier(Node):
             self.get_logger().warning(f'detector: {exc}', throttle_duration_sec=5.0)
             return None
         if event is None:
+            if self._detector.armed and not was_armed:  # recovered: re-armed
+                self.diagnostics.set_level(diag.OK, 'recovered: armed')
             return None
         kind = event.kind or 'UTB'
         report = DisturbanceReport(stamp=event.stamp, state=event.initial, s0=event.s0,

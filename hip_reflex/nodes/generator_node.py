@@ -20,8 +20,9 @@ Unrecoverable push (``UnrecoverableDisturbance``: ``|S0| >= Phi`` or no
 admissible primitive): best effort, the saturated single bang
 ``tau = sgn(S) tau_max`` towards capture from the current S (the rule of
 ``hip_reflex.commander``), until ``|S| < unrecoverable_exit_s`` or for at
-most ``best_effort_duration``; an ERROR diagnostic 'step required'; the node
-keeps running.
+most ``best_effort_duration``; an ERROR diagnostic 'step required' while it
+runs (WARN 'the last push required a step' after it); the node keeps
+running.
 """
 
 from dataclasses import dataclass
@@ -240,12 +241,12 @@ class PrimitiveGenerator(Node):
     def _finish(self) -> None:
         self.plan = None
         self._publish_active(False)
-        if self.diagnostics.level != diag.STALE:
-            level = self.diagnostics.level
-            message = 'standing: no primitive'
-            if level == diag.ERROR:
-                message = 'last push required a step (best effort done)'
-            self.diagnostics.set_level(level if level == diag.ERROR else diag.OK, message)
+        if self.diagnostics.level == diag.ERROR:
+            # The best effort is over: keep it visible, but the robot is under the LQR.
+            self.diagnostics.set_level(diag.WARN, 'best effort done; the last push required '
+                                       'a step')
+        elif self.diagnostics.level != diag.STALE:
+            self.diagnostics.set_level(diag.OK, 'standing: no primitive')
 
     def _efforts(self, tick, tau: float):
         config = self.config.shared
