@@ -52,6 +52,8 @@ from hip_reflex.errors import UnrecoverableDisturbance
 from hip_reflex.estimator import EstimatedState
 from hip_reflex.leg_kinematics import com_position, standing_pose
 from hip_reflex.lipfm import LipfmParams
+from hip_reflex.replanner import (ClosedLoopConfig, CONTROLLERS, orbit_reference,
+                                  ReplanningFollower, TrackingFollower)
 from hip_reflex.robot_model import RobotModel
 from hip_reflex.solver import solve_primitive
 from hip_reflex.virtual_leg import DEFAULT_HEIGHT_GAINS, HeightGains, joint_efforts
@@ -94,6 +96,17 @@ class CommanderConfig:
         ``|S|`` [m/s] below which UNRECOVERABLE hands over to STANDING.
     height_gains : HeightGains
         Knee height-hold gains.
+    controller : str
+        Who follows a push (:data:`hip_reflex.replanner.CONTROLLERS`):
+        ``'closed_loop'`` (default) re-plans the primitive from the measured
+        state (:class:`hip_reflex.replanner.ReplanningFollower`);
+        ``'tracking'`` tracks the nominal primitive with LQR feedback
+        (:class:`hip_reflex.replanner.TrackingFollower`); ``'open_loop'`` plays
+        the primitive planned at the push (the paper); ``'pratt'`` plays
+        Pratt's single bang (Eq. 9) open loop; ``'lqr'`` ignores pushes (the
+        saturated LQR alone, the baseline).
+    closed_loop : ClosedLoopConfig
+        Settings of the closed-loop followers.
 
     """
 
@@ -105,8 +118,16 @@ class CommanderConfig:
     mu: Optional[float] = None  # [-]
     unrecoverable_exit_s: float = 0.01  # [m/s]
     height_gains: HeightGains = DEFAULT_HEIGHT_GAINS
+    controller: str = 'closed_loop'
+    closed_loop: ClosedLoopConfig = ClosedLoopConfig()
 
     def __post_init__(self):
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f'CommanderConfig.controller must be one of {CONTROLLERS}, '
+                             f'got {self.controller!r}')
+        if not isinstance(self.closed_loop, ClosedLoopConfig):
+            raise ValueError(f'CommanderConfig.closed_loop must be a ClosedLoopConfig, '
+                             f'got {self.closed_loop!r}')
         try:  # accepts a 4-sequence or a (1, 4) gain matrix
             gain = tuple(float(k) for k in np.asarray(self.lqr_gain, dtype=float).ravel())
         except (TypeError, ValueError):
@@ -239,6 +260,9 @@ class Commander:
         self._primitive = None
         self._start = None
         self._last_good = None
+        self._follower = None
+        self._handed_over = False
+        self._orbit = None  # (stamp, state) of a closed-loop hand-over: the orbit tail
         self._reason = 'standing'
 
     @property
@@ -253,21 +277,76 @@ class Commander:
                 + k[3] * state.theta_dot)
         return self._clip(tau)
 
+    def _orbit_tail(self, now, state):
+        """
+        Tail LQR after a closed-loop hand-over, on the deviation from the stable orbit.
+
+        ``tau = clip(-K (s - s_ref(t)))`` with ``s_ref`` the stable-orbit part of
+        the state at the hand-over decaying like ``e^{-omega t}``
+        (:func:`hip_reflex.replanner.orbit_reference`): the LQR then corrects
+        only what is off the orbit instead of pulling the CoM back itself
+        (which costs a trunk excursion that it restores only slowly).
+        """
+        stamp, handed = self._orbit
+        elapsed = now - stamp
+        if elapsed * self._omega > 30.0:
+            self._orbit = None
+            return self.lqr_torque(state)
+        ref = orbit_reference(handed, self._omega, max(elapsed, 0.0))
+        k = self._config.lqr_gain
+        tau = -(k[0] * (state.x - ref[0]) + k[1] * (state.x_dot - ref[1]) + k[2] * state.theta
+                + k[3] * state.theta_dot)
+        return self._clip(tau)
+
     def _clip(self, tau):
         limit = self._tau_max
         if not math.isfinite(tau):
             return 0.0
         return -limit if tau < -limit else (limit if tau > limit else tau)
 
+    def _new_follower(self):
+        cfg = self._config
+        cls = ReplanningFollower if cfg.controller == 'replan' else TrackingFollower
+        return cls(self._params, self._plan_params, cfg.lqr_gain, cfg.closed_loop,
+                   theta_max=cfg.theta_max, mu=cfg.mu)
+
+    def _start_follower(self, stamp, initial, what):
+        """Closed-loop plan from ``initial`` (a LipfmState) at ``stamp``."""
+        follower = self._new_follower()
+        self._orbit = None
+        try:
+            primitive = follower.start(stamp, initial.as_tuple())
+        except ValueError as exc:  # UnrecoverableDisturbance or malformed input
+            self._enter_unrecoverable(f'no admissible primitive: {exc}; step required')
+            return
+        self._follower = follower
+        self._handed_over = False
+        self._mode = Mode.PRIMITIVE
+        self._primitive = primitive
+        self._start = stamp
+        self._reason = f'{what}: {follower.reason}'
+
     def _plan(self, event: DisturbanceEvent):
         """Plan from an event: PRIMITIVE or UNRECOVERABLE."""
+        controller = self._config.controller
+        if controller == 'lqr':
+            self._reason = f'push (case {event.case}, S0 = {event.s0:.4g} m/s): LQR only'
+            return
+        self._follower = None
+        self._handed_over = False
+        self._orbit = None
         if not event.recoverable:
             self._enter_unrecoverable(
                 f'unrecoverable push: |S0| = {abs(event.s0):.4g} m/s >= Phi = '
                 f'{self._params.phi:.4g} m/s (case {event.case}); step required')
             return
+        if controller in ('closed_loop', 'tracking', 'replan'):
+            self._start_follower(event.stamp, event.initial,
+                                 f'push (case {event.case}, S0 = {event.s0:.4g} m/s)')
+            return
+        kind = 'PRATT' if controller == 'pratt' else 'auto'
         try:
-            primitive = solve_primitive(event.initial, self._plan_params, 'auto',
+            primitive = solve_primitive(event.initial, self._plan_params, kind,
                                         theta_max=self._config.theta_max, mu=self._config.mu)
         except UnrecoverableDisturbance as exc:
             self._enter_unrecoverable(f'no admissible primitive ({exc.reason}): {exc}; '
@@ -287,6 +366,7 @@ class Commander:
         self._mode = Mode.UNRECOVERABLE
         self._primitive = None
         self._start = None
+        self._follower = None
         self._reason = reason
 
     def _efforts(self, tau, state, gains):
@@ -336,6 +416,9 @@ class Commander:
             self._mode = Mode.STALE
             self._primitive = None
             self._start = None
+            self._follower = None
+            self._handed_over = False
+            self._orbit = None
             if age is None:
                 self._reason = 'no sensor data'
             else:
@@ -352,9 +435,30 @@ class Commander:
         if event is not None:
             self._plan(event)
 
+        if (self._handed_over and self._mode is Mode.STANDING and event is None
+                and abs(self._omega * state.x + state.x_dot) > cfg.closed_loop.reenter_s):
+            # Hysteresis of the closed-loop hand-over: far off the orbit again.
+            self._start_follower(now, state.lipfm_state(), 'left the LQR region, re-plan')
+
         tau = None
+        if self._mode is Mode.PRIMITIVE and self._follower is not None:
+            follower = self._follower
+            tau = follower.torque(now, (state.x, state.x_dot, state.theta, state.theta_dot),
+                                  cfg.control_period)
+            self._primitive, self._start = follower.primitive, follower.start_stamp
+            self._reason = follower.reason
+            if tau is None:
+                self._mode = Mode.STANDING
+                self._follower = None
+                self._handed_over = True
+                if cfg.closed_loop.orbit_tail:
+                    self._orbit = (now, (state.x, state.x_dot, state.theta, state.theta_dot))
+                self._primitive = None
+                self._start = None
+            else:
+                tau = self._clip(tau)
         primitive, start = self._primitive, self._start
-        if self._mode is Mode.PRIMITIVE:
+        if self._mode is Mode.PRIMITIVE and self._follower is None:
             t0 = now - start
             if t0 < 0.0:
                 t0 = 0.0
@@ -384,7 +488,7 @@ class Commander:
         if tau is None:
             if self._mode is not Mode.STANDING:  # defensive: cannot happen
                 self._mode = Mode.STANDING
-            tau = self.lqr_torque(state)
+            tau = self.lqr_torque(state) if self._orbit is None else self._orbit_tail(now, state)
             return Command(now, Mode.STANDING, tau, self._efforts(tau, state, cfg.height_gains),
                            self._reason)
         return Command(now, Mode.PRIMITIVE, tau, self._efforts(tau, state, cfg.height_gains),

@@ -34,7 +34,7 @@ def lqr_gain(q=(100.0, 10.0, 50.0, 5.0), r=0.05):
 
 
 GAIN = lqr_gain()
-CONFIG = CommanderConfig(lqr_gain=GAIN, control_period=DT)
+CONFIG = CommanderConfig(lqr_gain=GAIN, control_period=DT, controller='open_loop')
 
 
 def est(t, x=0.0, x_dot=0.0, theta=0.0, theta_dot=0.0, joint_stamp=None, imu_stamp=None):
@@ -188,7 +188,7 @@ def test_unrecoverable_push_best_effort_single_bang():
 
 
 def test_no_admissible_primitive_is_unrecoverable():
-    config = CommanderConfig(lqr_gain=GAIN, theta_max=0.01)
+    config = CommanderConfig(lqr_gain=GAIN, theta_max=0.01, controller='open_loop')
     det = PushDetector(PARAMS)
     com = Commander(MODEL, config)
     state = est(0.0, x=0.005, x_dot=0.2)
@@ -200,7 +200,7 @@ def test_no_admissible_primitive_is_unrecoverable():
 
 
 def test_headroom_plans_with_less_torque():
-    config = CommanderConfig(lqr_gain=GAIN, torque_headroom=0.8)
+    config = CommanderConfig(lqr_gain=GAIN, torque_headroom=0.8, controller='open_loop')
     com = Commander(MODEL, config)
     det = PushDetector(PARAMS)
     state = est(0.0, x=0.005, x_dot=0.2)
