@@ -123,7 +123,8 @@ def offset_gap(omega, t_min, lam):
     Returns
     -------
     float
-        ``G`` [-]; negative when ``lambda < 1/2`` (trunk already moving back).
+        ``G`` [-]; ``>= 0`` when ``lambda >= 1/2`` (``p theta_dot0 >= 0``); it can
+        be negative only when the trunk already swings back (``lambda < 1/2``).
 
     """
     return 1.0 - 2.0 * math.exp(-omega * lam * t_min) + math.exp(-omega * t_min)

@@ -296,3 +296,33 @@ def test_bad_arguments_raise():
         solve_primitive([0, 0.1, 0, 0], PAPER, mu=-0.5)
     with pytest.raises(InvalidParameter, match='sign'):
         switch_fractions(0.5, 0, 0.1, 0.1, PAPER)
+
+
+def test_g_increases_on_the_feasible_set():
+    """
+    g_s(T) increases on [T_min, inf) for both signs (uniqueness, docs/paper_notes.md 2).
+
+    In units omega = sigma = 1 the residual depends only on the normalised
+    posture (omega^2 theta0 / sigma, omega theta_dot0 / sigma) and omega T.
+
+    """
+    from hip_reflex.batch import _residual
+    grid = np.linspace(-4.0, 4.0, 41)
+    for u in grid:
+        for v in grid:
+            p = posture_sign(u, v, 1.0)
+            if p == 0:
+                continue
+            T = posture_t_min(u, v, 1.0) + np.linspace(0.0, 16.0, 1500)
+            for sign in (1, -1):
+                h = _residual(T, 0.0, sign * u, sign * v, 1.0, 1.0)[0]
+                assert np.all(np.diff(-h) > -1e-13), (u, v, sign)
+                # ... and Eq. (20) is feasible there (independently of _residual).
+                Tp = T[T > 0.0]
+                m_term = 0.5 + sign * v / (2.0 * Tp)
+                assert np.all(m_term > -1e-9)
+                # M = 0 (a single bang on the switching curve) leaves a free.
+                Tp, m_term = Tp[m_term > 1e-9], m_term[m_term > 1e-9]
+                n_term = 0.5 + (sign * u + sign * v * Tp) / (Tp * Tp)
+                a = 1.0 - n_term / (2.0 * m_term) - 0.5 * m_term
+                assert np.all(a >= -1e-7) and np.all(a + m_term <= 1.0 + 1e-7)
