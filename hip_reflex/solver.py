@@ -36,6 +36,7 @@ from hip_reflex.limits import friction_peak, pitch_peak
 from hip_reflex.lipfm import LipfmParams, LipfmState
 from hip_reflex.posture import offset_gap, posture_lambda, posture_sign, posture_t_min
 from hip_reflex.primitives import Primitive
+from hip_reflex.table1 import kind_for
 import numpy as np
 from scipy.optimize import brentq
 
@@ -236,7 +237,7 @@ def _duration_error(needed, t_max, s0, params, what):
 
 
 def _solve_utb(s0, theta0, theta_dot0, params, t_max):
-    """Return ``(sign, T, t1, t2)`` of the unique UTB solution (no validation)."""
+    """Return ``(sign, T, a, b)`` of the unique UTB solution (no validation)."""
     w = params.omega
     sigma = params.sigma
     phi = params.phi
@@ -249,7 +250,7 @@ def _solve_utb(s0, theta0, theta_dot0, params, t_max):
         T = _stb_duration(s0, params)
         if T > t_max:
             raise _duration_error(T, t_max, s0, params, 'S0 is close to Phi')
-        return sign, T, 0.25 * T, 0.5 * T
+        return sign, T, 0.25, 0.75
     t_min = posture_t_min(theta0, theta_dot0, sigma, p)
     if t_min > t_max:
         raise _duration_error(t_min, t_max, s0, params,
@@ -269,8 +270,16 @@ def _solve_utb(s0, theta0, theta_dot0, params, t_max):
         if h_hi > 0.0:
             raise _duration_error(math.inf, t_max, s0, params, 'no root of S(T) = 0 in time')
         T = _newton(c, u0, v0, w, sigma, t_min, t_max, s0, params)
+    return (sign, T) + _fractions(T, u0, v0, sigma)
+
+
+def _fractions(T, u0, v0, sigma):
+    """Switching fractions ``(a, b)`` in [0, 1] from the durations (0.25, 0.75 at T = 0)."""
+    if T <= 0.0:
+        return 0.25, 0.75
     t1, t2, _ = _durations(T, u0, v0, sigma)
-    return sign, T, t1, t2
+    a = min(1.0, max(0.0, t1 / T))
+    return a, min(1.0, max(a, (t1 + t2) / T))
 
 
 def _newton(c, u0, v0, w, sigma, lo, hi, s0, params):
@@ -360,7 +369,6 @@ def solve_primitive(state, params, kind='auto', *, theta_max=None, mu=None,
     t_max = _max_duration(params, max_duration)
     s0 = params.omega * x + x_dot
     if kind == 'auto':
-        from hip_reflex.table1 import kind_for
         kind = kind_for(s0, theta0, theta_dot0)
     if kind == 'PRATT':
         T = pratt_duration(s0, params)
@@ -375,12 +383,7 @@ def solve_primitive(state, params, kind='auto', *, theta_max=None, mu=None,
         if kind == 'ATB' and abs(s0) > ZERO_TOL:
             raise InvalidState(f'ATB needs S0 = 0 (|S0| <= {ZERO_TOL:g} m/s), got S0={s0!r}; '
                                "use kind='UTB'")
-        sign, T, t1, t2 = _solve_utb(s0, theta0, theta_dot0, params, t_max)
-        if T > 0.0:
-            a = min(1.0, max(0.0, t1 / T))
-            b = min(1.0, max(a, (t1 + t2) / T))
-        else:
-            a, b = 0.25, 0.75
+        sign, T, a, b = _solve_utb(s0, theta0, theta_dot0, params, t_max)
         prim = Primitive._trusted(kind, sign, T, a, b, params.tau_max)
     if theta_max is not None or mu is not None:
         _check_limits((x, x_dot, theta0, theta_dot0), params, prim, theta_max, mu, s0)
@@ -412,7 +415,8 @@ def solve_universal(state, params, *, max_duration=None, n_scan=2000):
     Solve by the reference universal method (DESIGN.md 4.2): slow, assumption-free.
 
     For ``sgn`` in {+1, -1}: scan ``T`` on a fine grid of ``(0, T_max]``,
-    keep the grid points where Eq. (20) gives ``0 <= a <= b <= 1``, find the
+    keep the grid points where Eq. (20) gives ``0 <= a <= b <= 1`` (adding the
+    edges of that set, located by bisection on the same predicate), find the
     first sign change of ``S(T) e^{-omega T}`` on each feasible run of the grid
     (or an exact zero), refine it with :func:`scipy.optimize.brentq`, and
     return the smallest root over both signs.  It does not use the posture
@@ -467,20 +471,39 @@ def solve_universal(state, params, *, max_duration=None, n_scan=2000):
             return s0 - sign * phi * (1.0 - 2.0 * np.exp(-a * w * T)
                                       + 2.0 * np.exp(-b * w * T) - np.exp(-w * T))
 
-        a, b, m_term = fractions(grid)
-        tol = 1e-12
-        feasible = (m_term > 0.0) & (a >= -tol) & (b <= 1.0 + tol) & (a <= b + tol)
+        def feasible_at(T):
+            a, b, m_term = fractions(T)
+            tol = 1e-10
+            return (m_term > 0.0) & (a >= -tol) & (b <= 1.0 + tol) & (a <= b + tol)
+
+        # Locate every edge of the feasible set between grid points by
+        # bisection on the Eq. 20 predicate, and add it to the scan, so that a
+        # root just inside an edge is not stepped over.
+        mask = feasible_at(grid)
+        edges = []
+        for i in np.flatnonzero(mask[:-1] != mask[1:]):
+            lo, hi = grid[i], grid[i + 1]
+            lo_ok = bool(mask[i])
+            for _ in range(80):
+                mid = 0.5 * (lo + hi)
+                if bool(feasible_at(mid)) == lo_ok:
+                    lo = mid
+                else:
+                    hi = mid
+            edges.append(lo if lo_ok else hi)
+        points = np.union1d(grid, edges)
+        feasible = feasible_at(points)
         with np.errstate(over='ignore', invalid='ignore'):
-            values = np.where(feasible, h(np.where(feasible, grid, 1.0)), np.nan)
+            values = np.where(feasible, h(np.where(feasible, points, 1.0)), np.nan)
         root = None
-        for i in range(n_scan - 1):
+        for i in range(points.size - 1):
             if not (feasible[i] and feasible[i + 1]):
                 continue
             if values[i] == 0.0:
-                root = grid[i]
+                root = points[i]
                 break
             if values[i] * values[i + 1] < 0.0:
-                root = brentq(lambda T: float(h(T)), grid[i], grid[i + 1],
+                root = brentq(lambda T: float(h(T)), points[i], points[i + 1],
                               xtol=1e-15, rtol=1e-15, maxiter=200)
                 break
         if root is not None and (best is None or root < best[1]):
@@ -488,7 +511,5 @@ def solve_universal(state, params, *, max_duration=None, n_scan=2000):
     if best is None:
         raise _duration_error(math.inf, t_max, s0, params, 'no feasible root found')
     sign, T = best
-    t1, t2, _ = _durations(T, sign * theta0, sign * theta_dot0, sigma)
-    a = min(1.0, max(0.0, t1 / T))
-    b = min(1.0, max(a, (t1 + t2) / T))
+    a, b = _fractions(T, sign * theta0, sign * theta_dot0, sigma)
     return Primitive('UTB', sign, T, a, b, params.tau_max)
