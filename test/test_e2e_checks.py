@@ -44,6 +44,12 @@ def check_limits_and_single_commander(episode):
     assert len(stamps) == len(set(stamps)), 'a tick stamp was commanded twice'
     assert episode.violations == 0
     assert len(episode.ticks) > 100
+    # What the reflex logged per tick is what went over DDS, in order.
+    received = iter(episode.commands)
+    for stamp, _, efforts in episode.ticks:
+        assert any(c == pytest.approx(list(efforts), abs=0.0) for c in received), \
+            f'the command of the tick at {stamp} s never arrived'
+    assert episode.sent == len(episode.ticks)
 
 
 def check_classification(episode):

@@ -150,8 +150,10 @@ def run_episode(name: str, primitive_enabled: bool, duration: float = 3.0,
     episode = Episode(name, primitive_enabled)
     started = time.monotonic()
     log = tempfile.TemporaryFile(mode='w+')
+    # lockstep_timeout: a step without a command only if the reflex is silent for 0.5 s
+    # (wall): a loaded machine must not change the closed loop.
     bridge = subprocess.Popen(bridge_command('-p', 'mode:=lockstep',
-                                             '-p', 'lockstep_timeout:=0.05'),
+                                             '-p', 'lockstep_timeout:=0.5'),
                               stdout=log, stderr=subprocess.STDOUT, text=True)
     # A wall-clock sensor timeout well above the pauses of a loaded shared machine.
     overrides = {'use_sim_time': use_sim_time, 'enabled': primitive_enabled,
@@ -203,14 +205,19 @@ def run_episode(name: str, primitive_enabled: bool, duration: float = 3.0,
 
     try:
         # Standing under the reflex first (also lets discovery finish).
-        ticked = spin_until(lambda: reflex.sensor_input.ticks > settle * 1000 or
-                            bridge.poll() is not None, wall_limit / 2)
+        # The one-off outputs must be matched before the push, or they are lost.
+        ticked = spin_until(lambda: bridge.poll() is not None or (
+            reflex.sensor_input.ticks > settle * 1000
+            and reflex.classifier.disturbance_subscribers() >= 1
+            and reflex.generator.command.subscribers() >= 2
+            and reflex.lqr.command.subscribers() >= 2), wall_limit / 2)
         if not ticked or bridge.poll() is not None:
             log.seek(0)
             raise AssertionError(f'the reflex never ticked; sim_bridge said:\n{log.read()}')
         set_remote(recorder, spin_until, 'sim_bridge', SCENARIOS[name])
         assert spin_until(reset.service_is_ready, 10.0)
         reflex.tick_log = []
+        sent_before = reflex.generator.command.sent + reflex.lqr.command.sent
         state['recording'] = True
         future = reset.call_async(Trigger.Request())
         assert spin_until(future.done, 10.0) and future.result().success
@@ -218,7 +225,6 @@ def run_episode(name: str, primitive_enabled: bool, duration: float = 3.0,
         episode.reset_stamp = float(re.search(r'at t = ([0-9.]+) s',
                                               future.result().message).group(1)) - 5e-4
         episode.truth = [r for r in raw_truth if r[0] >= episode.reset_stamp]
-        sent_before = reflex.generator.command.sent + reflex.lqr.command.sent
 
         def done():
             if not episode.truth:
@@ -226,13 +232,16 @@ def run_episode(name: str, primitive_enabled: bool, duration: float = 3.0,
             last = episode.truth[-1]
             return last[0] - episode.reset_stamp >= duration or abs(last[3]) > 1.35
         spin_until(done, wall_limit)
-        state['recording'] = False
-        spin_until(lambda: False, 0.1)  # drain what is in flight
-        episode.ticks = [t for t in reflex.tick_log if t[0] >= episode.reset_stamp]
-        episode.violations = reflex.commands_per_tick_violations
+        ticks, reflex.tick_log = reflex.tick_log, None  # stop logging ticks ...
         episode.sent = reflex.generator.command.sent + reflex.lqr.command.sent - sent_before
+        spin_until(lambda: False, 0.2)  # ... and let their commands arrive
+        state['recording'] = False
+        episode.ticks = [t for t in ticks if t[0] >= episode.reset_stamp]
+        episode.sent -= len(ticks) - len(episode.ticks)
+        episode.violations = reflex.commands_per_tick_violations
         # x relative to the foot: the foot stays where the reset put it (no slip at
         # mu = 0.8); the pushed state has CoM - foot = initial_x.
+        episode.truth = [r for r in episode.truth if r[0] - episode.reset_stamp <= duration]
         foot_x = episode.truth[0][1] - SCENARIOS[name].get('initial_x', 0.0)
         episode.truth = [(t, x - foot_x, x_dot, theta, rate, z)
                          for t, x, x_dot, theta, rate, z in episode.truth]

@@ -135,6 +135,10 @@ class DisturbanceClassifier(Node):
             self.sensor_input.set_estimator(make_estimator(config.shared.model))
             self.sensor_input.restart_watchdog()
 
+    def disturbance_subscribers(self) -> int:
+        """Return how many subscriptions ``~/disturbance`` is matched with."""
+        return self._disturbance_pub.get_subscription_count()
+
     @staticmethod
     def _make_detector(config: ClassifierConfig) -> PushDetector:
         return PushDetector(config.shared.lipfm, config.detector)

@@ -98,6 +98,10 @@ class CommandOutput:
         self.sent = 0
         self.last: List[float] = []
 
+    def subscribers(self) -> int:
+        """Return how many subscriptions the command publisher is matched with."""
+        return self._publisher.get_subscription_count()
+
     def publish(self, efforts: Sequence[float], model: RobotModel) -> List[float]:
         """Guard and publish; return what was sent."""
         safe, nonfinite, clamped = guard_efforts(efforts, joint_limits(model))
