@@ -135,8 +135,6 @@ def solve_primitives_batch(states, params, *, max_duration=None):
     reason[np.abs(s0) >= phi] = 1
     too_long = (reason == 0) & (t_min > t_max)
     reason[too_long] = 2
-    h_hi = _residual(np.full(n, t_max), c, u0, v0, w, sigma)[0]
-    reason[(reason == 0) & (h_hi > 0.0) & (h_lo != 0.0)] = 2
     ok = reason == 0
 
     T = np.where(ok, t_min, np.nan)
@@ -180,6 +178,16 @@ def solve_primitives_batch(states, params, *, max_duration=None):
     if pos.size:
         results[pos] = cur
     T[idx] = results
+    # Without a root in [T_min, T_max], h stays > 0 and the bracket closes on
+    # T_max: check h(T_max) only for those states.
+    near_end = idx[results >= t_max * (1.0 - 1e-9)]
+    if near_end.size:
+        h_end = _residual(np.full(near_end.size, t_max), c[near_end], u0[near_end],
+                          v0[near_end], w, sigma)[0]
+        failed = near_end[h_end > 0.0]
+        reason[failed] = 2
+        ok[failed] = False
+        T[failed] = np.nan
     good = np.flatnonzero(ok)
     _, _, t1, t2 = _residual(T[good], c[good], u0[good], v0[good], w, sigma)
     a = np.full(n, np.nan)
