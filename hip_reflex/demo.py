@@ -34,7 +34,7 @@ from hip_reflex.scenarios import CONTROLLERS, plan_runs, ScenarioError, SCENARIO
 
 DEFAULT_OUT = 'demo_out'
 #: Simulated time after each push [s]: the slowest paper recovery (~2.7 s) + settling.
-DEFAULT_DURATION = 3.5
+DEFAULT_DURATION = 4.0
 #: Most snapshot frames per strip (two rows of eight).
 MAX_FRAMES = 16
 
