@@ -326,3 +326,17 @@ def test_g_increases_on_the_feasible_set():
                 n_term = 0.5 + (sign * u + sign * v * Tp) / (Tp * Tp)
                 a = 1.0 - n_term / (2.0 * m_term) - 0.5 * m_term
                 assert np.all(a >= -1e-7) and np.all(a + m_term <= 1.0 + 1e-7)
+
+
+@settings(max_examples=60, deadline=None)
+@given(frac=st.floats(0.93, 0.995), sign=st.sampled_from([1, -1]), theta=st.floats(-0.2, 0.2),
+       theta_dot=st.floats(-1.0, 1.0))
+def test_near_phi_accuracy_follows_the_conditioning_bound(frac, sign, theta, theta_dot):
+    # Beyond the default duration bound the solver still works when allowed
+    # to; the end offset then degrades like eps * Phi * e^{omega T} (solver.py).
+    state = [0.0, sign * frac * PAPER.phi, theta, theta_dot]
+    prim = solve_primitive(state, PAPER, kind='UTB', max_duration=50.0)
+    s_end, theta_end, theta_dot_end = end_residual(state, PAPER, prim)
+    growth = math.exp(PAPER.omega * prim.T)
+    assert s_end <= 1e-15 * PAPER.phi * growth + EXACT
+    assert theta_end <= EXACT and theta_dot_end <= EXACT
