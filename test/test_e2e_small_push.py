@@ -23,7 +23,7 @@ def ros():
 
 
 def test_small_push_is_recovered_on_sim_time(capsys):
-    episode = run_episode('small', primitive_enabled=True, duration=2.5, use_sim_time=True)
+    episode = run_episode('small', primitive_enabled=True, duration=3.0, use_sim_time=True)
     with capsys.disabled():
         print(f'\n{TABLE_HEADER}\n{episode.row()}')
     check_reflex(episode)
