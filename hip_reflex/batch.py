@@ -60,14 +60,20 @@ class BatchSolution:
 
 def _residual(T, c, u0, v0, w, sigma):
     """Vectorised ``h = c - g(T)``, ``dh/dT`` and the durations ``(t1, t2)``."""
-    t2 = 0.5 * T + 0.5 * v0 / sigma
-    p_term = 0.5 * T * T + (u0 + v0 * T) / sigma
+    t2 = 0.5 * T + (0.5 / sigma) * v0
+    p_term = 0.5 * T * T + (u0 + v0 * T) * (1.0 / sigma)
     degenerate = t2 <= 1e-300
-    safe_t2 = np.where(degenerate, 1.0, t2)
-    k = np.where(degenerate, 2.0, p_term / (safe_t2 * safe_t2))
-    t1 = np.where(degenerate, 0.0, T - 0.5 * t2 - 0.5 * p_term / safe_t2)
-    t2 = np.clip(t2, 0.0, T)
-    t1 = np.clip(t1, 0.0, T - t2)
+    if degenerate.any():  # a vanishing middle segment: t1 = 0, k -> 2
+        safe_t2 = np.where(degenerate, 1.0, t2)
+        ratio = p_term / safe_t2
+        k = np.where(degenerate, 2.0, ratio / safe_t2)
+        t1 = np.where(degenerate, 0.0, T - 0.5 * t2 - 0.5 * ratio)
+    else:
+        ratio = p_term / t2
+        k = ratio / t2
+        t1 = T - 0.5 * t2 - 0.5 * ratio
+    t2 = np.minimum(np.maximum(t2, 0.0), T)
+    t1 = np.minimum(np.maximum(t1, 0.0), T - t2)
     e1 = np.exp(-w * t1)
     e12 = np.exp(-w * (t1 + t2))
     e_t = np.exp(-w * T)
