@@ -513,3 +513,11 @@ def solve_universal(state, params, *, max_duration=None, n_scan=2000):
     sign, T = best
     a, b = _fractions(T, sign * theta0, sign * theta_dot0, sigma)
     return Primitive('UTB', sign, T, a, b, params.tau_max)
+
+
+def __getattr__(name):
+    """Give ``solve_primitives_batch`` and ``BatchSolution`` here too (lazily, no cycle)."""
+    if name in ('solve_primitives_batch', 'BatchSolution'):
+        from hip_reflex import batch
+        return getattr(batch, name)
+    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')

@@ -22,7 +22,8 @@ def test_derived_parameters_closed_form():
 
 
 @pytest.mark.parametrize('field', ['mass', 'com_height', 'inertia', 'tau_max', 'gravity'])
-@pytest.mark.parametrize('bad', [float('nan'), float('inf'), -1.0, 0.0, 'x', None, True])
+@pytest.mark.parametrize('bad', [float('nan'), float('inf'), -1.0, 0.0, 'x', None, True,
+                                 np.array([1.0, 2.0]), [1.0]])
 def test_params_reject_bad_values_naming_them(field, bad):
     kwargs = {'mass': 10.0, 'com_height': 0.4, 'inertia': 0.8, 'tau_max': 20.0, 'gravity': 9.8}
     kwargs[field] = bad

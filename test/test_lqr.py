@@ -101,3 +101,13 @@ def test_bad_dt_and_params():
             design_lqr(ROBOT, Q, R, dt=bad)
     with pytest.raises(InvalidParameter, match='params'):
         design_lqr(None, Q, R)
+
+
+def test_uncontrollable_pair_is_refused(monkeypatch):
+    import hip_reflex.lqr as lqr_module
+    a_mat, _ = lipfm_matrices(ROBOT)
+    # A torque that reaches only the trunk cannot steer the CoM.
+    monkeypatch.setattr(lqr_module, 'lipfm_matrices',
+                        lambda params: (a_mat, np.array([[0.0], [0.0], [0.0], [1.0]])))
+    with pytest.raises(InvalidParameter, match='not controllable'):
+        lqr_module.design_lqr(ROBOT, Q, R)
