@@ -60,6 +60,7 @@ Everything that is not ROS lives in :mod:`sim_bridge.plant` (the robot),
 
 from dataclasses import replace
 import re
+import signal
 import sys
 import time
 from typing import Optional
@@ -75,6 +76,7 @@ from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
 from sim_bridge import messages
@@ -435,13 +437,23 @@ class SimBridgeNode(Node):
 
 
 def main(args=None) -> int:
-    """Run the ``sim_bridge`` executable (``ros2 run hip_reflex sim_bridge``)."""
-    rclpy.init(args=args)
+    """
+    Run the ``sim_bridge`` executable (``ros2 run hip_reflex sim_bridge``).
+
+    SIGINT and SIGTERM raise KeyboardInterrupt in the main thread (rclpy's own
+    signal handler is not installed): its shutdown from a second thread raced
+    with the start-up here (an occasional crash or a missed Ctrl-C). The
+    executor wakes at least every ``diagnostics_period``, so Python sees the
+    signal promptly; the node is then destroyed cleanly.
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    executor = SingleThreadedExecutor()
     node = None
     code = 0
     try:
         node = SimBridgeNode()
-        executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -450,6 +462,7 @@ def main(args=None) -> int:
         print(f'sim_bridge: {exc}', file=sys.stderr)
         code = 1
     finally:
+        executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

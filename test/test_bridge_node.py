@@ -67,7 +67,7 @@ class Harness:
         self.command = [0.0] * 4
         self.commands_sent = 0
         p = self.probe
-        p.create_subscription(JointState, '/joint_states', self.joint_states.append, RECORD_QOS)
+        p.create_subscription(JointState, '/joint_states', self._on_joint_state, RECORD_QOS)
         p.create_subscription(Imu, '/imu/data', self.imus.append, RECORD_QOS)
         p.create_subscription(Clock, '/clock', self.clocks.append, CLOCK_RECORD_QOS)
         p.create_subscription(Odometry, '/sim_bridge/ground_truth', self.truths.append,
@@ -77,8 +77,12 @@ class Harness:
         p.create_subscription(Log, '/rosout', self.logs.append, QoSProfile(
             depth=1000, reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.VOLATILE))
-        # The trivial controller listens like the reflex does (sensor-data QoS).
-        p.create_subscription(JointState, '/joint_states', self._reply, qos_profile_sensor_data)
+        # A subscriber like the reflex's (sensor-data QoS, best effort) must match too.
+        # The lockstep replies come from the reliable subscription above: a best-effort
+        # sample dropped on a loaded machine would stall the test for lockstep_timeout.
+        self.sensor_data_count = 0
+        p.create_subscription(JointState, '/joint_states', self._count_sensor_data,
+                              qos_profile_sensor_data)
         self.command_pub = p.create_publisher(Float64MultiArray, '/effort_controller/commands',
                                               10)
         self.push_pub = p.create_publisher(WrenchStamped, '/push', 10)
@@ -102,6 +106,13 @@ class Harness:
     def _spin(self):
         while not self._stop.is_set():
             self.executor.spin_once(timeout_sec=0.01)
+
+    def _count_sensor_data(self, _msg):
+        self.sensor_data_count += 1
+
+    def _on_joint_state(self, msg):
+        self.joint_states.append(msg)
+        self._reply(msg)
 
     def _reply(self, msg):
         # Answer each new state once; states from before the current run are stale.
@@ -143,6 +154,17 @@ class Harness:
             f'got {len(new_states())} new joint states, expected {count}'
         self.replies_left = 0
         return new_states()
+
+    def truth_at(self, stamp, timeout=5.0):
+        """Wait for the ground truth with this stamp (Time or ns) and return it."""
+        stamp_ns = stamp if isinstance(stamp, int) else ns(stamp)
+        found = []
+
+        def check():
+            found[:] = [m for m in list(self.truths) if ns(m.header.stamp) == stamp_ns]
+            return bool(found)
+        assert self.wait_for(check, timeout), f'no ground truth at {stamp_ns} ns'
+        return found[0]
 
     def wait_log(self, text, timeout=5.0):
         """Wait for a /rosout line from the bridge containing ``text``."""
@@ -208,6 +230,7 @@ def test_lockstep_publishes_every_topic_once_per_command(harness):
     assert stamps_of(h.truths) == stamps
     assert h.wait_for(lambda: len(stamps_of(h.clocks, lambda m: m.clock)) >= ticks, 2.0)
     assert stamps_of(h.clocks, lambda m: m.clock) == stamps
+    assert h.wait_for(lambda: h.sensor_data_count > 0, 2.0)  # best effort matched
     js = h.joint_states[-1]
     assert js.name == ['left_hip', 'left_knee', 'right_hip', 'right_knee']
     assert len(js.position) == len(js.velocity) == len(js.effort) == 4
@@ -231,7 +254,12 @@ def test_realtime_mode_publishes_on_the_physics_grid(harness):
     h = harness(mode='realtime', diagnostics_period=0.1)
     assert h.wait_for(lambda: len(h.joint_states) >= 200, 20.0)
     stamps = [ns(m.header.stamp) for m in h.joint_states[:200]]
-    assert all(b - a == MS for a, b in zip(stamps, stamps[1:]))
+    steps = [(b - a) / MS for a, b in zip(stamps, stamps[1:])]
+    # On the 1 ms grid and increasing. A catch-up burst (the process fell behind) can
+    # overrun the KEEP_LAST 10 writer history before the acknowledgements come back,
+    # so an occasional sample may be missing; most are consecutive.
+    assert all(step >= 1 and step == int(step) for step in steps), steps
+    assert sorted(steps)[len(steps) // 2] == 1, steps
     assert h.wait_for(lambda: any(
         s.name == 'sim_bridge: simulation'
         and {kv.key: kv.value for kv in s.values}['mode'] == 'realtime'
@@ -239,12 +267,8 @@ def test_realtime_mode_publishes_on_the_physics_grid(harness):
 
 
 def _settle(h):
-    """Wait until no new state arrives (the lockstep bridge waits for a command)."""
-    count = -1
-    while count != len(h.truths):
-        count = len(h.truths)
-        time.sleep(0.1)
-    return h.truths[-1]
+    """Return the last published ground truth (the lockstep bridge waits for a command)."""
+    return h.truth_at(round(h.bridge.sim_time * 1e9))
 
 
 def test_impulse_changes_velocity_at_once(harness):
@@ -257,8 +281,7 @@ def test_impulse_changes_velocity_at_once(harness):
     impulse.twist.angular.y = 0.5
     h.impulse_pub.publish(impulse)
     assert h.wait_log('impulse: delta x_dot 0.2 m/s')
-    h.run_ticks(1)
-    after = h.truths[-1]
+    after = h.truth_at(h.run_ticks(1)[-1].header.stamp)
     assert ns(after.header.stamp) == ns(before.header.stamp) + MS
     # One 1 ms step of dynamics separates the two states.
     assert after.twist.twist.linear.x - before.twist.twist.linear.x == pytest.approx(
@@ -286,8 +309,7 @@ def test_push_changes_momentum_by_wrench_times_duration(harness):
     h.push_pub.publish(push)
     assert h.wait_log('push: force [40.0, 0.0, 0.0] N, torque [0.0, 5.0, 0.0] N m')
     steps = int(round(duration / 0.001))
-    h.run_ticks(steps)
-    after = h.truths[-1]
+    after = h.truth_at(h.run_ticks(steps)[-1].header.stamp)
     assert ns(after.header.stamp) == ns(before.header.stamp) + steps * MS
     config = SimConfig()
     # Linear momentum m dv = F dt (the point foot transmits no horizontal force while
@@ -371,19 +393,16 @@ def test_reset_service_and_parameters(harness):
         return future.result()
     response = reset()
     assert response.success, response.message
-    assert h.wait_for(lambda: len(h.truths) > 0 and h.truths[-1] is not last, 5.0)
-    state = h.truths[-1]
-    assert ns(state.header.stamp) == ns(last.header.stamp) + MS  # time never goes back
+    state = h.truth_at(ns(last.header.stamp) + MS)  # time never goes back
     assert state.twist.twist.linear.x == pytest.approx(0.0, abs=1e-6)
     assert state.pose.pose.position.z == pytest.approx(SimConfig().com_height, abs=1e-3)
 
     # A perturbed reset through the (run-time changeable) initial-state parameters.
     result = h.bridge.set_parameters([Parameter('initial_x_dot', value=0.1)])[0]
     assert result.successful, result.reason
-    last = h.truths[-1]
     assert reset().success
-    assert h.wait_for(lambda: h.truths[-1] is not last, 5.0)
-    assert h.truths[-1].twist.twist.linear.x == pytest.approx(0.1, abs=1e-3)
+    state = h.truth_at(ns(state.header.stamp) + MS)
+    assert state.twist.twist.linear.x == pytest.approx(0.1, abs=1e-3)
 
     rejected = h.bridge.set_parameters([Parameter('command_timeout', value=-1.0)])[0]
     assert not rejected.successful and 'command_timeout' in rejected.reason
@@ -461,6 +480,7 @@ def _run_executable(*ros_args, until=None, timeout=30.0):
                 break
             lines.append(line)
             if until in line:
+                time.sleep(0.5)  # let it run a little
                 proc.send_signal(signal.SIGINT)
                 break
         out, _ = proc.communicate(timeout=timeout)
