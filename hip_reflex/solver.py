@@ -269,7 +269,7 @@ def _solve_utb(s0, theta0, theta_dot0, params, t_max):
         h_hi, _ = _residual(t_max, c, u0, v0, w, sigma)
         if h_hi > 0.0:
             raise _duration_error(math.inf, t_max, s0, params, 'no root of S(T) = 0 in time')
-        T = _newton(c, u0, v0, w, sigma, t_min, t_max, s0, params)
+        T = _newton(c, u0, v0, w, sigma, t_min, t_max, params)
     return (sign, T) + _fractions(T, u0, v0, sigma)
 
 
@@ -282,16 +282,15 @@ def _fractions(T, u0, v0, sigma):
     return a, min(1.0, max(a, (t1 + t2) / T))
 
 
-def _newton(c, u0, v0, w, sigma, lo, hi, s0, params):
+def _newton(c, u0, v0, w, sigma, lo, hi, params):
     """Safeguarded Newton for ``h(T) = 0`` on ``[lo, hi]`` with ``h(lo) > 0 > h(hi)``."""
-    # Initial guess: the STB duration for the same normalised offset, if larger.
-    T = lo
-    if c > 0.0:
-        guess = _stb_duration(c * params.phi, params) if c < 1.0 else hi
+    # Initial guess: the STB duration for the same normalised offset if it lies
+    # inside the bracket, else 1/8 of the way into it (6 evaluations on average).
+    T = lo + 0.125 * (hi - lo)
+    if 0.0 < c < 1.0:
+        guess = _stb_duration(c * params.phi, params)
         if lo < guess < hi:
             T = guess
-    if T == lo:
-        T = lo + 0.5 * (hi - lo) * 0.25
     for _ in range(_MAX_ITER):
         h, dh = _residual(T, c, u0, v0, w, sigma)
         if abs(h) <= _H_TOL:
