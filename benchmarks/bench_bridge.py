@@ -197,6 +197,7 @@ def main(argv=None):
         controller_main(args.runs, args.ticks, args.timeout)
         return 0
     sys.path.insert(0, str(REPO))
+    load_start = os.getloadavg()[0]
     plant_runs, step_times = bench_plant(args.runs, args.ticks)
     plant_rtf = statistics.median(r['rtf'] for r in plant_runs)
     result = {
@@ -230,6 +231,8 @@ def main(argv=None):
               f'{rtf:6.2f}x (median of {args.runs} runs), one exchange '
               f'{row["exchange_ms_median"]:.3f} ms median, {row["exchange_ms_p99"]:.3f} ms p99')
     result['bridge'] = bridge_rows
+    result['load_average_1min'] = f'{load_start:.1f} at start, {os.getloadavg()[0]:.1f} at end'
+    print(f'load average (1 min): {result["load_average_1min"]}')
     result['plant_runs'] = [{'run': p['run'], 'plant_rtf': p['rtf'], 'fallen': p['fallen']}
                             for p in plant_runs]
     result['notes'] = (

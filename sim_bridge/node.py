@@ -299,16 +299,20 @@ class SimBridgeNode(Node):
         stamp = messages.stamp_from_nanoseconds(self._sim_time_ns)
         cfg = self.config
         # One message object per topic, refilled in place (cheaper than building).
+        # Order: /clock first (a sim-time controller reading now() on the joint state
+        # sees tick k), the IMU before the joint state (a controller triggered by
+        # /joint_states usually has the IMU sample of the same tick; DDS does not
+        # order across topics), ground truth last.
         self._clock_msg.clock = stamp
         self._clock_pub.publish(self._clock_msg)
-        self._joint_pub.publish(messages.joint_state_message(
-            obs.joints, stamp, cfg.joints, out=self._joint_msg))
         self._imu_pub.publish(messages.imu_message(
             obs.imu, stamp, cfg.imu_frame_id,
             messages.ImuVariances(cfg.imu_orientation_variance,
                                   cfg.imu_angular_velocity_variance,
                                   cfg.imu_linear_acceleration_variance),
             out=self._imu_msg))
+        self._joint_pub.publish(messages.joint_state_message(
+            obs.joints, stamp, cfg.joints, out=self._joint_msg))
         self._truth_pub.publish(messages.ground_truth_message(
             obs.truth, stamp, cfg.world_frame_id, cfg.com_frame_id, out=self._truth_msg))
 
