@@ -155,9 +155,11 @@ def run_episode(name: str, primitive_enabled: bool, duration: float = 3.0,
     bridge = subprocess.Popen(bridge_command('-p', 'mode:=lockstep',
                                              '-p', 'lockstep_timeout:=0.5'),
                               stdout=log, stderr=subprocess.STDOUT, text=True)
-    # A wall-clock sensor timeout well above the pauses of a loaded shared machine.
+    # The sensor timeout is on the wall clock; a lockstep simulation has no real-time
+    # meaning, and on a loaded shared machine a 0.5 s pause happens: a STALE safe
+    # command would then change the closed loop.  5 s only catches a dead bridge.
     overrides = {'use_sim_time': use_sim_time, 'enabled': primitive_enabled,
-                 'sensor_timeout': 0.5}
+                 'sensor_timeout': 5.0}
     overrides.update(reflex_overrides)
     reflex = ReflexNode(parameter_overrides=[Parameter(k, value=v)
                                              for k, v in overrides.items()])
@@ -242,6 +244,9 @@ def run_episode(name: str, primitive_enabled: bool, duration: float = 3.0,
         # x relative to the foot: the foot stays where the reset put it (no slip at
         # mu = 0.8); the pushed state has CoM - foot = initial_x.
         episode.truth = [r for r in episode.truth if r[0] - episode.reset_stamp <= duration]
+        fall = next((i for i, r in enumerate(episode.truth) if abs(r[3]) > 1.35), None)
+        if fall is not None:  # the episode ended there; drop what came while draining
+            episode.truth = episode.truth[:fall + 1]
         foot_x = episode.truth[0][1] - SCENARIOS[name].get('initial_x', 0.0)
         episode.truth = [(t, x - foot_x, x_dot, theta, rate, z)
                          for t, x, x_dot, theta, rate, z in episode.truth]
