@@ -53,7 +53,9 @@ class IdentifiedModel:
     theta_bias : float
         Constant pitch acceleration not explained by ``tau`` [rad/s^2].
     delay : float
-        Torque delay [s].
+        Torque delay [s], a whole number of samples; it includes half a sample
+        of the zero-order hold (the central-difference acceleration at sample
+        ``k`` averages the steps before and after it).
     residual_x, residual_theta : float
         RMS residual of the two fits [m/s^2], [rad/s^2].
     relative_residual_x, relative_residual_theta : float

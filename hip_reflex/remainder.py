@@ -34,7 +34,13 @@ from hip_reflex.primitives import Primitive
 import numpy as np
 from scipy.optimize import brentq
 
-__all__ = ['solve_one_segment', 'solve_two_segments']
+#: ``|S(T)|`` [m/s] at a scan point that counts as a root (rounding of the closed form).
+_S_TOL = 1e-9
+
+#: Relative slack of the torque-level scan beyond the actuator limit.
+_LIMIT_SLACK = 2e-3
+
+__all__ = ['FinalProfile', 'solve_final_two_level', 'solve_one_segment', 'solve_two_segments']
 
 
 def _two_durations(p, v, alpha):
@@ -115,7 +121,9 @@ def solve_two_segments(state, params, sign, u_nominal, u_limit, *, u_min_fractio
         u_pitch = params.inertia * v * v / (2.0 * room) if room > 0.0 else math.inf
         if u_pitch > u_low:
             u_low, pitch_bound = min(u_pitch, u_limit), True
-    levels = np.linspace(u_low, u_limit, n_scan)
+    # The scan reaches 0.2 % beyond the limit: a remainder exactly at the limit
+    # (the running plan itself) moves across it by rounding; the level is clipped.
+    levels = np.linspace(u_low, u_limit * (1.0 + _LIMIT_SLACK), n_scan)
     values = []
     for u in levels:
         d = _two_durations(p, v, u / params.inertia)
@@ -123,7 +131,8 @@ def solve_two_segments(state, params, sign, u_nominal, u_limit, *, u_min_fractio
             values.append(None)
             continue
         values.append(_end_offset(state, params, sign, u, d[0], d[1]))
-    roots = []
+    roots = [levels[i] for i, value in enumerate(values)
+             if value is not None and abs(value) <= _S_TOL]
     for i in range(n_scan - 1):
         lo, hi = values[i], values[i + 1]
         if lo is None or hi is None:
@@ -138,8 +147,6 @@ def solve_two_segments(state, params, sign, u_nominal, u_limit, *, u_min_fractio
                 roots.append(brentq(residual, levels[i], levels[i + 1], xtol=1e-10))
             except (ValueError, TypeError):  # a bracket end became infeasible
                 continue
-    if values[-1] == 0.0:
-        roots.append(levels[-1])
     if not roots and pitch_bound:
         d = _two_durations(p, v, u_limit / params.inertia)
         if d is not None:
@@ -150,7 +157,7 @@ def solve_two_segments(state, params, sign, u_nominal, u_limit, *, u_min_fractio
     if not roots:
         raise _fail(f'no two-segment remainder with u in [{levels[0]:.3g}, {u_limit:.3g}] N m '
                     f'from S = {s0:.4g} m/s', s0, params)
-    u = min(roots, key=lambda r: abs(r - u_nominal))
+    u = min(min(roots, key=lambda r: abs(r - u_nominal)), u_limit)
     d2, d3 = _two_durations(p, v, u / params.inertia)
     total = d2 + d3
     b = d2 / total if total > 0.0 else 0.0
@@ -283,7 +290,8 @@ def solve_final_two_level(state, params, sign, t_guess, u_limit, *, n_scan=24):
         res, u1, u2 = residual(total)
         ok = 0.0 <= u1 <= u_limit and 0.0 <= u2 <= u_limit
         values.append(res if ok else None)
-    roots = []
+    roots = [grid[i] for i, value in enumerate(values)
+             if value is not None and abs(value) <= _S_TOL]
     for i in range(n_scan - 1):
         lo, hi = values[i], values[i + 1]
         if lo is None or hi is None:

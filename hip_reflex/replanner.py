@@ -88,11 +88,14 @@ class ClosedLoopConfig:
     retrack_s, retrack_theta : float
         Tracking deviation in ``S`` [m/s] / ``theta`` [rad] that starts a fresh
         nominal (a new stage).
+    track_tail : float
+        Tracking: after the nominal ends, keep tracking its free decay for up
+        to this long [s] (0: start a residual stage instead).
 
     """
 
     replan_period: float = 0.005  # [s]
-    switch_advance: float = 0.005  # [s]
+    switch_advance: float = 0.004  # [s]
     handover_s: float = 0.02  # [m/s]
     handover_theta: float = 0.02  # [rad]
     handover_theta_dot: float = 0.1  # [rad/s]
@@ -101,12 +104,13 @@ class ClosedLoopConfig:
     remainder_s_tolerance: float = 0.03  # [m/s]
     continue_fresh: bool = False
     max_stages: int = 4
-    stage_duration: float = 0.3  # [s]
+    stage_duration: float = 0.4  # [s]
     orbit_tail: bool = True
     tracking_q: Optional[tuple] = None
-    pitch_guard: float = 1.25  # [rad]
+    pitch_guard: float = 1.3  # [rad]
     retrack_s: float = 0.08  # [m/s]
     retrack_theta: float = 0.15  # [rad]
+    track_tail: float = 0.0  # [s]
 
     def __post_init__(self):
         flags = ('continue_fresh', 'orbit_tail')
@@ -204,17 +208,24 @@ class _Follower:
         self.stages = 0
         self.reason = ''
 
-    def _solve(self, state, best_effort=True):
+    def _solve(self, state, best_effort=True, prefer=None):
         """
         Fresh three-segment plan: budget ``kappa tau_max`` within the limits if possible.
 
-        Budgets from ``kappa tau_max`` to ``tau_max`` (four steps) within the
-        limits; with ``best_effort``, then ``tau_max`` without the limits (the
-        smallest pitch excursion of the family; the limits are checked on the
-        model, the closed loop may still stay within the fall limit).
+        Budgets from ``kappa tau_max`` to ``tau_max`` (four steps; ``prefer``
+        [N m], the running plan's level, first) within the limits; with
+        ``best_effort``, then ``tau_max`` without the limits (the smallest
+        pitch excursion of the family; the limits are checked on the model,
+        the closed loop may still stay within the fall limit).
         """
         limited = self._theta_max is not None or self._mu is not None
-        attempts = [(params, True) for params in self._budgets]
+        budgets = list(self._budgets)
+        if prefer is not None:  # the running plan's level first: no drift between levels
+            params = self._params
+            budgets.insert(0, LipfmParams(mass=params.mass, com_height=params.com_height,
+                                          inertia=params.inertia, gravity=params.gravity,
+                                          tau_max=prefer))
+        attempts = [(params, True) for params in budgets]
         if limited and best_effort:
             attempts.append((self._params, False))
         error = None
@@ -284,14 +295,14 @@ class _Follower:
         If the trunk moves away from upright (``theta theta_dot > 0``) and even
         full braking from now on, after the actuator delay, stops it beyond
         ``pitch_guard`` (``|theta| + |theta_dot| delta + theta_dot^2 / (2
-        0.9 sigma)``, 10 % margin on ``sigma = tau_max / J``), brake fully
+        0.95 sigma)``, 5 % margin on ``sigma = tau_max / J``), brake fully
         (DESIGN.md 4.4: the pitch limit, not ``|S0| < Phi``, bounds recovery).
         """
         guard = self._cfg.pitch_guard
         theta, rate = s[2], s[3]
         if guard <= 0.0 or theta * rate <= 0.0:
             return tau
-        sigma = 0.9 * self._tau_limit / self._params.inertia
+        sigma = 0.95 * self._tau_limit / self._params.inertia
         stop = abs(theta) + abs(rate) * self._cfg.switch_advance + rate * rate / (2.0 * sigma)
         if stop < guard:
             return tau
@@ -385,9 +396,9 @@ class ReplanningFollower(_Follower):
         new = None
         try:
             if phase == 3:
-                new = self._solve(state, best_effort=False)
+                new = self._solve(state, best_effort=False, prefer=p.tau_max)
             elif phase == 2:
-                new = solve_two_segments(state, params, sign, self._plan_params.tau_max,
+                new = solve_two_segments(state, params, sign, p.tau_max,
                                          self._tau_limit, theta_max=self._theta_max)
             elif phase == 1:
                 new = None if not self._cfg.continue_fresh else self._continuing(state, sign)
@@ -444,8 +455,8 @@ class ReplanningFollower(_Follower):
             self.reason = 'closed loop: inside the hand-over box, LQR'
             return None
         t = now - self.start_stamp + cfg.switch_advance
-        phase = self._phase_at(t + cfg.handover_time)
-        if phase == 0:
+        phase = self._phase_at(t)
+        if phase == 0 or t >= self.primitive.T - cfg.handover_time:
             # The plan ends outside the box: a new (small) primitive from here,
             # up to max_stages in all; then the LQR.
             if not self._next_stage(now, state):
@@ -514,7 +525,13 @@ class TrackingFollower(_Follower):
             self.reason = 'tracking: inside the hand-over box, LQR'
             return None
         t = now - self.start_stamp
-        if t + cfg.switch_advance >= self.primitive.T - cfg.handover_time:
+        ended = t + cfg.switch_advance >= self.primitive.T - cfg.handover_time
+        if ended and cfg.track_tail > 0.0:
+            # Keep tracking the nominal's free decay on the stable orbit.
+            if t > self.primitive.T + cfg.track_tail:
+                self.reason = 'tracking: tail time out, LQR'
+                return None
+        elif ended:
             if not self._next_stage(now, state):
                 return None
             t = 0.0

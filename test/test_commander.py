@@ -96,10 +96,10 @@ def test_primitive_average_exact():
     assert primitive_average(prim, 2.0, 3.0) == 0.0
 
 
-def run_primitive_episode(push, steps, second_push=None):
+def run_primitive_episode(push, steps, second_push=None, config=CONFIG):
     """Exact LIPFM closed through detector + commander, ZOH torque per tick."""
     det = PushDetector(PARAMS)
-    com = Commander(MODEL, CONFIG)
+    com = Commander(MODEL, config)
     state = LipfmState(0.0, 0.0, 0.0, 0.0)
     commands, events = [], []
     for k in range(steps):
@@ -392,3 +392,42 @@ def test_sim_sensor_dropout_safe_command_keeps_the_robot_up():
     assert all(log[k][1].tau == 0.0 for k in stale)
     assert all(m is Mode.STANDING for m in modes[800:])
     assert abs(log[-1][3].com_position_world[2] - MODEL.com_height) < 1e-3
+
+
+# Controller selection (issue 6) -----------------------------------------------------------
+
+def test_unknown_controller_is_rejected_by_name():
+    with pytest.raises(ValueError, match="controller must be one of .*got 'fuzzy'"):
+        CommanderConfig(lqr_gain=GAIN, controller='fuzzy')
+    with pytest.raises(ValueError, match='closed_loop must be a ClosedLoopConfig'):
+        CommanderConfig(lqr_gain=GAIN, closed_loop={'replan_period': 0.01})
+
+
+def test_lqr_controller_ignores_pushes():
+    config = CommanderConfig(lqr_gain=GAIN, control_period=DT, controller='lqr')
+    final, commands, events = run_primitive_episode((0.005, 0.2, 0.0), 3000, config=config)
+    assert len(events) == 1
+    assert all(c.mode is Mode.STANDING for c in commands)
+    assert 'LQR only' in commands[10].reason
+
+
+def test_pratt_controller_plays_the_single_bang():
+    config = CommanderConfig(lqr_gain=GAIN, control_period=DT, controller='pratt')
+    final, commands, events = run_primitive_episode((0.005, 0.2, 0.0), 3000, config=config)
+    prim = commands[10].primitive
+    assert commands[10].mode is Mode.PRIMITIVE and prim.kind == 'PRATT'
+    assert prim == solve_primitive(events[0].initial, PARAMS, 'PRATT')
+
+
+@pytest.mark.parametrize('controller', ['closed_loop', 'tracking', 'replan'])
+def test_closed_loop_controllers_recover_on_the_exact_model_and_hand_over_once(controller):
+    config = CommanderConfig(lqr_gain=GAIN, control_period=DT, controller=controller,
+                             torque_headroom=0.85, theta_max=1.25)
+    final, commands, events = run_primitive_episode((0.005, 0.2, 0.5), 4000, config=config)
+    assert len(events) == 1
+    modes = [c.mode for c in commands]
+    start = modes.index(Mode.PRIMITIVE)
+    end = start + modes[start:].index(Mode.STANDING)
+    assert start == 10 and all(m is Mode.STANDING for m in modes[end:])
+    s = PARAMS.omega * final.x + final.x_dot
+    assert abs(s) < 0.01 and abs(final.theta) < 0.01 and abs(final.theta_dot) < 0.05

@@ -1,0 +1,77 @@
+"""
+Recovery times of the paper's pushes per controller on the SEA biped (issue 6).
+
+For each controller (closed-loop reflex, re-planning, open-loop primitive,
+Pratt's single bang, tuned LQR) and each scenario of DESIGN.md 6, runs the
+no-ROS episode (:func:`hip_reflex.evaluation.run_episode`: plant, estimator,
+detector, commander at 1 kHz) over ``--seeds`` seeds of small sensor noise
+and prints the median and worst recovery time (ground truth, DESIGN.md 6),
+the falls, and the ratio to the tuned LQR.  ``--json PATH`` writes it all.
+
+    PYTHONPATH=. .venv/bin/python benchmarks/bench_recovery.py [--seeds 7] [--json out.json]
+"""
+
+import argparse
+import json
+import math
+import platform
+
+from hip_reflex.evaluation import controller_config, PAPER_SCENARIOS, run_episode
+import numpy as np
+
+CONTROLLERS = ('closed_loop', 'replan', 'open_loop', 'pratt', 'lqr')
+
+
+def cpu_name():
+    """Return the CPU model name (Linux) or the platform's processor string."""
+    try:
+        with open('/proc/cpuinfo') as handle:
+            for line in handle:
+                if line.startswith('model name'):
+                    return line.split(':', 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def main():
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--seeds', type=int, default=7)
+    parser.add_argument('--controllers', default=','.join(CONTROLLERS))
+    parser.add_argument('--duration', type=float, default=4.0)
+    parser.add_argument('--json', default=None)
+    args = parser.parse_args()
+    from sim_bridge.plant import BipedPlant
+    results = {}
+    with BipedPlant() as plant:
+        for controller in args.controllers.split(','):
+            config = controller_config(controller)
+            for name, scenario in PAPER_SCENARIOS.items():
+                times, falls = [], 0
+                for seed in range(args.seeds):
+                    r = run_episode(config, scenario, duration=args.duration, seed=seed,
+                                    plant=plant, record=False, stop_on_recovery=0.5)
+                    falls += r.fallen
+                    times.append(math.inf if r.recovery_time is None else r.recovery_time)
+                results[(controller, name)] = {
+                    'median': float(np.median(times)), 'worst': float(np.max(times)),
+                    'times': times, 'falls': falls, 'recovered': sum(math.isfinite(t)
+                                                                     for t in times)}
+    print(f'CPU: {cpu_name()}; {args.seeds} seeds of sensor noise, SEA actuators')
+    print(f'{"controller":12s} {"scenario":8s} {"median [s]":>10s} {"worst [s]":>9s} '
+          f'{"recovered":>9s} {"falls":>5s} {"/ LQR":>6s}')
+    for (controller, name), r in results.items():
+        lqr = results.get(('lqr', name))
+        ratio = r['median'] / lqr['median'] if lqr and math.isfinite(lqr['median']) else math.nan
+        print(f'{controller:12s} {name:8s} {r["median"]:10.3f} {r["worst"]:9.3f} '
+              f'{r["recovered"]:6d}/{args.seeds:<2d} {r["falls"]:5d} {ratio:6.2f}')
+    if args.json:
+        out = {'cpu': cpu_name(), 'seeds': args.seeds,
+               'results': [dict(controller=c, scenario=s, **r) for (c, s), r in results.items()]}
+        with open(args.json, 'w') as handle:
+            json.dump(out, handle, indent=1)
+
+
+if __name__ == '__main__':
+    main()
