@@ -16,7 +16,7 @@ PARAMS = IDENTIFIED
 PLAN = LipfmParams(PARAMS.mass, PARAMS.com_height, PARAMS.inertia, 0.85 * PARAMS.tau_max)
 GAIN = tuned_gain()
 DT = 0.001
-EXACT = ClosedLoopConfig(switch_advance=0.0)  # no actuator delay in the exact model
+EXACT = ClosedLoopConfig(switch_advance=0.0, handover_time=0.0)  # exact model: no delay
 
 
 def run_exact(follower, state, seconds=3.0):
