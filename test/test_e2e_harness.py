@@ -218,6 +218,13 @@ def run_episode(name: str, primitive_enabled: bool, duration: float = 3.0,
             raise AssertionError(f'the reflex never ticked; sim_bridge said:\n{log.read()}')
         set_remote(recorder, spin_until, 'sim_bridge', SCENARIOS[name])
         assert spin_until(reset.service_is_ready, 10.0)
+        # Lockstep has one message in flight (a state or a command): stop it, or the
+        # command of a pre-reset state would be applied to the reset state and every
+        # later command one step late.  Pause, let the bridge wait for the command of
+        # its last state, answer only states after it, then reset.
+        reflex.ignore_ticks_until(math.inf)
+        spin_until(lambda: False, 0.05)
+        reflex.ignore_ticks_until(reflex.sensor_input.estimator.last_joint_stamp)
         reflex.tick_log = []
         sent_before = reflex.generator.command.sent + reflex.lqr.command.sent
         state['recording'] = True

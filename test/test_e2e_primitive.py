@@ -15,6 +15,8 @@ from test_e2e_checks import check_reflex
 from test_e2e_harness import run_episode, TABLE_HEADER
 
 pytestmark = [pytest.mark.ros, pytest.mark.sim]
+#: Simulated seconds after the push (the ATB primitive + LQR settles after about 2.8 s).
+DURATION = {'STB': 3.0, 'ATB': 4.0, 'UTB': 3.0}
 
 
 @pytest.fixture(scope='module', autouse=True)
@@ -27,7 +29,7 @@ def ros():
 
 @pytest.mark.parametrize('scenario', ['STB', 'ATB', 'UTB'])
 def test_paper_scenario_with_primitive(scenario, capsys):
-    episode = run_episode(scenario, primitive_enabled=True, duration=3.0)
+    episode = run_episode(scenario, primitive_enabled=True, duration=DURATION[scenario])
     with capsys.disabled():
         print(f'\n{TABLE_HEADER}\n{episode.row()}')
     check_reflex(episode)

@@ -52,6 +52,7 @@ class ReflexNode(Node):
         #: Set to a list (or deque) to record ``(stamp, commander, efforts)`` per tick,
         #: commander ``'primitive'`` or ``'lqr'`` (for tests and tools; None: off).
         self.tick_log = None
+        self._ignore_until = None  # [s] ticks stamped at or before are dropped
         self.sensor_input = SensorInput(
             self, make_estimator(self.parameters.config.model),
             lambda: self.parameters.config.tick, self.diagnostics, self._on_tick,
@@ -66,7 +67,20 @@ class ReflexNode(Node):
         self.sensor_input.set_estimator(make_estimator(config.model))
         self.sensor_input.restart_watchdog()
 
+    def ignore_ticks_until(self, stamp) -> None:
+        """
+        Drop (send no command for) ticks stamped at or before ``stamp`` [s].
+
+        ``math.inf`` pauses the reflex, None resumes.  For tools that reset a
+        lockstep simulator: pause, note the last stamp, ignore up to it, reset;
+        then no command computed before the reset reaches the reset state.
+        """
+        self._ignore_until = stamp
+
     def _on_tick(self, tick) -> None:
+        if self._ignore_until is not None and tick.stamp <= self._ignore_until:
+            self.diagnostics.count('ticks_ignored')
+            return
         sent_before = self.generator.command.sent + self.lqr.command.sent
         try:
             report = self.classifier.step(tick)
