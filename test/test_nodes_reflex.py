@@ -122,6 +122,19 @@ def test_standing_commands_values_order_and_names(rig):
         assert h.last_status(name).level == b'\x00', (name, h.last_status(name).message)
 
 
+def test_ignored_ticks_send_no_command(rig):
+    reflex, h = rig
+    h.tick(0.0)
+    reflex.ignore_ticks_until(2 * DT)
+    assert h.tick(DT, expect_command=False) == []
+    assert h.tick(2 * DT, expect_command=False) == []
+    assert len(h.tick(3 * DT)) == 1
+    reflex.ignore_ticks_until(None)
+    assert len(h.tick(4 * DT)) == 1
+    assert h.spin_until(lambda: status_values(h.last_status('reflex_node')).get(
+        'ticks_ignored') == '2', 3.0)
+
+
 def test_command_rate_is_bounded_by_control_rate(rig):
     reflex, h = rig
     result = reflex.set_parameters([Parameter('control_rate', value=RATE / 2)])
