@@ -131,8 +131,8 @@ def test_ignored_ticks_send_no_command(rig):
     assert len(h.tick(3 * DT)) == 1
     reflex.ignore_ticks_until(None)
     assert len(h.tick(4 * DT)) == 1
-    assert h.spin_until(lambda: status_values(h.last_status('reflex_node')).get(
-        'ticks_ignored') == '2', 3.0)
+    assert h.spin_until(lambda: h.last_status('reflex_node') is not None and status_values(
+        h.last_status('reflex_node')).get('ticks_ignored') == '2', 3.0)
 
 
 def test_command_rate_is_bounded_by_control_rate(rig):
