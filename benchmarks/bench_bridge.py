@@ -153,9 +153,11 @@ def bench_bridge(runs, ticks, timeout, period=1):
     ``period`` is the bridge's ``control_period_steps``; the controller answers
     ``ticks // period`` states per run, so every run covers the same simulated time.
     """
+    import sim_bridge
     env = dict(os.environ)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    env['PYTHONPATH'] = os.pathsep.join([str(REPO)] + (
+    root = str(Path(sim_bridge.__file__).resolve().parents[1])  # the one measured here
+    env['PYTHONPATH'] = os.pathsep.join([root] + (
         [env['PYTHONPATH']] if env.get('PYTHONPATH') else []))
     bridge = subprocess.Popen(
         [sys.executable, '-m', 'sim_bridge.node', '--ros-args', '-p', 'mode:=lockstep',
@@ -196,7 +198,10 @@ def main(argv=None):
     if args.controller:
         controller_main(args.runs, args.ticks, args.timeout)
         return 0
-    sys.path.insert(0, str(REPO))
+    try:
+        import sim_bridge  # noqa: F401 - installed (make bench) or on PYTHONPATH
+    except ImportError:
+        sys.path.insert(0, str(REPO))
     load_start = os.getloadavg()[0]
     plant_runs, step_times = bench_plant(args.runs, args.ticks)
     plant_rtf = statistics.median(r['rtf'] for r in plant_runs)

@@ -465,9 +465,12 @@ def _run_executable(*ros_args, until=None, timeout=30.0):
     import signal
     import subprocess
     import sys
+    import sim_bridge
     env = dict(os.environ)
+    # The same sim_bridge this test imported (the colcon install under `make test`).
+    root = str(Path(sim_bridge.__file__).resolve().parents[1])
     env['PYTHONPATH'] = os.pathsep.join(
-        [str(REPO)] + ([env['PYTHONPATH']] if env.get('PYTHONPATH') else []))
+        [root] + ([env['PYTHONPATH']] if env.get('PYTHONPATH') else []))
     proc = subprocess.Popen([sys.executable, '-m', 'sim_bridge.node', '--ros-args', *ros_args],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True)
