@@ -1,0 +1,208 @@
+"""
+Robustness Monte Carlo (issue 8 items 3-4): pushes with sensor faults and model error.
+
+Without ROS, on the SEA biped: :func:`hip_reflex.evaluation.run_episode`
+(plant, estimator, detector, commander at 1 kHz) plays a
+:class:`hip_reflex.faults.FaultyPlant` (IMU noise and bias, encoder noise,
+10 % dropped joint and IMU samples, 1-5 ms sensing delay, mass, trunk inertia
+and CoM height of the simulated robot off by up to +-20 %, SEA stiffness by
+up to +-30 %; the controllers keep their nominal model).
+
+1. The *fault-free region* of the closed-loop reflex: the largest push
+   ``x_dot0`` (through the CoM, ``x0 = 0``) it recovers without faults and
+   without noise, by bisection (assumes the recovered set is an interval).
+2. Pushes of fractions of that limit; per push size ``n`` fault draws, each
+   seeded ``seed + 1000 * size_index + episode`` and played by every
+   controller with the same draw and noise (common random numbers).
+3. Per push size and controller: recovery rate (DESIGN.md 6 test on the
+   ground truth) with its Wilson 95 % interval
+   (``scipy.stats.binomtest(...).proportion_ci(method='wilson')``), falls,
+   median and 90th-percentile recovery time of the recovered episodes (from
+   the push, the sensing delay added back).
+
+Writes the markdown tables (``--markdown PATH``, for docs/robustness.md) and
+JSON (``--json PATH``).  At most 2 worker processes.
+
+    PYTHONPATH=. .venv/bin/python benchmarks/montecarlo.py [--quick] [--n 40] \
+        [--json out.json] [--markdown tables.md]
+"""
+
+import argparse
+import json
+import math
+import multiprocessing
+import platform
+import time
+
+from hip_reflex.evaluation import controller_config, run_episode, Scenario
+from hip_reflex.faults import FaultConfig, FaultyPlant, NO_FAULTS
+import numpy as np
+from scipy.stats import binomtest
+
+CONTROLLERS = ('closed_loop', 'open_loop', 'lqr', 'pratt')
+LABELS = {'closed_loop': 'closed-loop reflex', 'open_loop': 'open-loop primitive + LQR',
+          'lqr': 'tuned LQR', 'pratt': 'Pratt + LQR'}
+FRACTIONS = (0.25, 0.5, 0.65, 0.8, 0.9, 1.0)
+DURATION = 4.0  # [s]
+HOLD = 0.5  # [s] recovered for this long ends the episode
+
+
+def cpu_name():
+    """Return the CPU model name (Linux) or the platform's processor string."""
+    try:
+        with open('/proc/cpuinfo') as handle:
+            for line in handle:
+                if line.startswith('model name'):
+                    return line.split(':', 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def episode(controller, x_dot, seed, faults):
+    """Return ``(recovered, fallen, recovery_time, draw)`` of one faulty episode."""
+    with FaultyPlant(faults, np.random.default_rng(seed)) as plant:
+        r = run_episode(controller_config(controller), Scenario('push', x_dot=x_dot),
+                        duration=DURATION, seed=None, plant=plant, record=False,
+                        stop_on_recovery=HOLD)
+        t = None if r.recovery_time is None else r.recovery_time + plant.delay
+        return r.recovered, r.fallen, t, plant.draw.as_dict()
+
+
+def fault_free_limit(controller='closed_loop', iterations=7):
+    """Bisection on ``x_dot0`` [m/s]: the largest push recovered without faults."""
+    from hip_reflex.control_defaults import IDENTIFIED
+    lo, hi = 0.0, IDENTIFIED.phi
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        ok = episode(controller, mid, 0, NO_FAULTS)[0]
+        lo, hi = (mid, hi) if ok else (lo, mid)
+    return lo
+
+
+def _job(job):
+    i, k, x_dot, seed, faults = job
+    out = {}
+    for controller in CONTROLLERS:
+        out[controller] = episode(controller, x_dot, seed, faults)
+    return i, k, seed, out
+
+
+def wilson(successes, n):
+    """Return the Wilson 95 % interval of a binomial proportion."""
+    ci = binomtest(successes, n).proportion_ci(confidence_level=0.95, method='wilson')
+    return float(ci.low), float(ci.high)
+
+
+def summarise(results, fractions, limit, n):
+    """Per push size and controller: rate, interval, falls, recovery time percentiles."""
+    table = []
+    for i, fraction in enumerate(fractions):
+        for controller in CONTROLLERS:
+            runs = [results[(i, k)][controller] for k in range(n)]
+            ok = sum(bool(r[0]) for r in runs)
+            times = [r[2] for r in runs if r[0]]
+            low, high = wilson(ok, n)
+            table.append({
+                'fraction': fraction, 'x_dot0': fraction * limit, 'controller': controller,
+                'recovered': ok, 'n': n, 'rate': ok / n, 'ci_low': low, 'ci_high': high,
+                'falls': sum(bool(r[1]) for r in runs),
+                'median_time': float(np.median(times)) if times else None,
+                'p90_time': float(np.percentile(times, 90)) if times else None})
+    return table
+
+
+def targets(table):
+    """Check the issue 8 targets; return a list of (statement, met, detail)."""
+    rows = {(r['fraction'], r['controller']): r for r in table}
+    fractions = sorted({r['fraction'] for r in table})
+    out = []
+    for bound, rate in ((0.5, 0.99), (0.8, 0.90)):
+        sel = [rows[(f, 'closed_loop')] for f in fractions if f <= bound + 1e-9]
+        ok = sum(r['recovered'] for r in sel)
+        n = sum(r['n'] for r in sel)
+        low, high = wilson(ok, n)
+        out.append((f'closed-loop reflex recovers >= {rate:.0%} of pushes up to '
+                    f'{bound:.0%} of its fault-free region',
+                    ok / n >= rate, f'{ok}/{n} = {ok / n:.3f} (95 % CI {low:.3f}-{high:.3f}); '
+                    f'the interval lower bound {"meets" if low >= rate else "does not meet"} it'))
+    worse = [f for f in fractions
+             if rows[(f, 'closed_loop')]['recovered'] < rows[(f, 'lqr')]['recovered']]
+    out.append(('closed-loop reflex never recovers fewer pushes than the tuned LQR',
+                not worse, 'worse at fractions ' + ', '.join(f'{f:.2f}' for f in worse)
+                if worse else 'at no push size'))
+    return out
+
+
+def markdown(out):
+    """Return the markdown tables of a run."""
+    lines = [f'Fault-free limit of the closed-loop reflex: x_dot0 = {out["limit"]:.4f} m/s '
+             f'({out["limit"] / out["phi"]:.3f} Phi, Phi = {out["phi"]:.4f} m/s); '
+             f'{out["n"]} fault draws per push size, seeds {out["seeds"]}; '
+             f'{out["episodes"]} episodes in {out["seconds"]:.0f} s on {out["cpu"]}.', '',
+             '| push x_dot0 [m/s] (fraction of limit) | controller | recovered | rate '
+             '[95 % CI] | falls | recovery time median / p90 [s] |',
+             '|---|---|---|---|---|---|']
+    for r in out['table']:
+        times = ('-' if r['median_time'] is None
+                 else f'{r["median_time"]:.2f} / {r["p90_time"]:.2f}')
+        lines.append(f'| {r["x_dot0"]:.3f} ({r["fraction"]:.2f}) | {LABELS[r["controller"]]} '
+                     f'| {r["recovered"]}/{r["n"]} | {r["rate"]:.3f} [{r["ci_low"]:.3f}, '
+                     f'{r["ci_high"]:.3f}] | {r["falls"]} | {times} |')
+    lines += ['', '| target | met | detail |', '|---|---|---|']
+    for statement, met, detail in out['targets']:
+        lines.append(f'| {statement} | {"yes" if met else "NO"} | {detail} |')
+    return '\n'.join(lines) + '\n'
+
+
+def main():
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--n', type=int, default=40, help='fault draws per push size')
+    parser.add_argument('--quick', action='store_true', help='6 draws per push size')
+    parser.add_argument('--seed', type=int, default=8000, help='base seed')
+    parser.add_argument('--workers', type=int, default=2, choices=(1, 2))
+    parser.add_argument('--limit', type=float, default=None,
+                        help='fault-free limit x_dot0 [m/s] (default: bisection)')
+    parser.add_argument('--json', default=None)
+    parser.add_argument('--markdown', default=None)
+    args = parser.parse_args()
+    n = 6 if args.quick else args.n
+    start = time.time()
+    from hip_reflex.control_defaults import IDENTIFIED
+    limit = fault_free_limit() if args.limit is None else args.limit
+    print(f'fault-free limit of the closed-loop reflex: x_dot0 = {limit:.4f} m/s', flush=True)
+    faults = FaultConfig()
+    jobs = [(i, k, f * limit, args.seed + 1000 * i + k, faults)
+            for i, f in enumerate(FRACTIONS) for k in range(n)]
+    results = {}
+    with multiprocessing.Pool(args.workers) as pool:
+        for i, k, seed, res in pool.imap_unordered(_job, jobs):
+            results[(i, k)] = res
+            done = len(results)
+            if done % 10 == 0:
+                print(f'{done}/{len(jobs)} draws, {time.time() - start:.0f} s', flush=True)
+    table = summarise(results, FRACTIONS, limit, n)
+    out = {'cpu': cpu_name(), 'phi': IDENTIFIED.phi, 'limit': limit, 'n': n,
+           'seeds': f'{args.seed} + 1000 i + k (i push size 0-{len(FRACTIONS) - 1}, '
+                    f'k draw 0-{n - 1})',
+           'faults': faults.__dict__ | {'delay_ticks': list(faults.delay_ticks)},
+           'fractions': list(FRACTIONS), 'episodes': len(jobs) * len(CONTROLLERS),
+           'seconds': time.time() - start, 'table': table,
+           'draws': {f'{i},{k}': {c: list(v) for c, v in r.items()}
+                     for (i, k), r in sorted(results.items())}}
+    out['targets'] = targets(table)
+    text = markdown(out)
+    print(text)
+    if args.markdown:
+        with open(args.markdown, 'w') as handle:
+            handle.write(text)
+    if args.json:
+        with open(args.json, 'w') as handle:
+            json.dump(out, handle, indent=1, default=lambda v: None if v is None else str(v))
+    if not all(math.isfinite(r['rate']) for r in table):  # pragma: no cover - defensive
+        raise SystemExit('non-finite rate')
+
+
+if __name__ == '__main__':
+    main()
