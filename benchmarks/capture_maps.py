@@ -35,7 +35,7 @@ PHI = IDENTIFIED.phi
 CONTROLLERS = ('open_loop', 'closed_loop', 'lqr')
 #: Plane extents: (S0 [m/s], theta_dot0 [rad/s]) and (x0 [m], x_dot0 [m/s]).
 PLANES = {
-    'S0-theta_dot0': ((-1.0 * PHI, 1.0 * PHI), (-4.0, 4.0)),
+    'S0-theta_dot0': ((-1.2 * PHI, 1.2 * PHI), (-4.0, 4.0)),
     'x0-x_dot0': ((-0.08, 0.08), (-0.6, 0.6)),
 }
 

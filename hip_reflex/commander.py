@@ -12,7 +12,13 @@ human-readable reason.  Modes:
     Saturated LQR, ``tau = clip(-K s, +-tau_max)`` with ``s = (x, x_dot,
     theta, theta_dot)`` and ``K`` from :func:`hip_reflex.lqr.design_lqr`.
 ``PRIMITIVE``
-    A push was detected and a primitive planned from its frozen state
+    A push was detected.  With ``controller='closed_loop'`` (default; also
+    ``'tracking'``, ``'replan'``) a closed-loop follower of
+    :mod:`hip_reflex.replanner` commands each tick (tracking or re-planning,
+    residual stages, pitch guard) until its state-based hand-over; the LQR
+    then acts on the deviation from the stable orbit (the orbit tail), and a
+    new push or ``|S| > reenter_s`` re-plans.  With ``'open_loop'`` (the
+    paper) or ``'pratt'``: a primitive planned from the event's frozen state
     (:func:`hip_reflex.solver.solve_primitive`); it is followed from the
     event's stamp.  Each tick commands the *average* primitive torque over
     the tick ``[t, t + dt)``, so the commanded impulse matches the plan

@@ -110,3 +110,18 @@ def test_pitch_guard_brakes_fully_near_the_limit():
     assert tau == -PARAMS.tau_max and 'pitch guard' in follower.reason
     assert follower._pitch_guard((0.0, 0.0, 0.2, 0.5), 5.0) == 5.0
     assert follower._pitch_guard((0.0, 0.0, 1.2, -1.5), 5.0) == 5.0  # already returning
+
+
+def test_tuned_gain_equals_the_lqr_module_for_diagonal_weights():
+    from hip_reflex.control_defaults import lqr_gain, TUNED_Q, TUNED_R
+    from hip_reflex.lqr import design_lqr
+    import numpy as np
+    expected = np.asarray(design_lqr(PARAMS, TUNED_Q, TUNED_R)).ravel()
+    assert np.allclose(lqr_gain(PARAMS, TUNED_Q, TUNED_R), expected, rtol=1e-9)
+    # A fifth entry (a weight on S = omega x + x_dot) changes the gain.
+    with_s = lqr_gain(PARAMS, TUNED_Q + (100.0,), TUNED_R)
+    assert with_s != pytest.approx(tuple(expected))
+    with pytest.raises(ValueError, match='q must be 4 or 5'):
+        lqr_gain(PARAMS, (1.0, 2.0, 3.0), 1.0)
+    with pytest.raises(ValueError, match='r must be finite and > 0'):
+        lqr_gain(PARAMS, TUNED_Q, 0.0)
