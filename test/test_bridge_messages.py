@@ -234,3 +234,23 @@ def test_real_plant_observation_converts_consistently():
     assert js.name == list(plant.joint_names)
     # At rest the accelerometer reads +g along the trunk's up axis (conventions.md).
     assert imu.linear_acceleration.z == pytest.approx(9.81 * math.cos(0.1), rel=1e-3)
+
+
+def test_filling_a_reused_message_equals_building_a_new_one():
+    stamp_a = messages.stamp_from_nanoseconds(1_000_000)
+    stamp_b = messages.stamp_from_nanoseconds(2_000_000)
+    quat = Rotation.from_euler('y', -0.2).as_quat()
+    imu_a = ImuReading(np.array([0.0, 0.0, 0.0, 1.0]), np.array([0.1, 0.2, 0.3]),
+                       np.array([0.0, 0.0, 9.81]))
+    imu_b = ImuReading(quat, np.array([0.0, -0.4, 0.0]), np.array([0.5, 0.0, 9.7]))
+    reused_imu = messages.imu_message(imu_a, stamp_a, 'imu_link')
+    reused_js = messages.joint_state_message(joints(), stamp_a)
+    reused_gt = messages.ground_truth_message(truth(0.1), stamp_a)
+    other = JointReading(NAMES, np.zeros(4), np.ones(4), -np.ones(4))
+    variances = messages.ImuVariances(0.1, 0.2, -1.0)
+    assert messages.imu_message(imu_b, stamp_b, 'imu2', variances, out=reused_imu) == \
+        messages.imu_message(imu_b, stamp_b, 'imu2', variances)
+    assert messages.joint_state_message(other, stamp_b, out=reused_js) == \
+        messages.joint_state_message(other, stamp_b)
+    assert messages.ground_truth_message(truth(-0.3), stamp_b, 'w', 'c', out=reused_gt) == \
+        messages.ground_truth_message(truth(-0.3), stamp_b, 'w', 'c')
