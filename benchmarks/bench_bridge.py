@@ -52,7 +52,7 @@ def percentile(values, q):
 
 # --------------------------------------------------------------- plant alone
 def bench_plant(runs, ticks):
-    """Step the ROS-free plant ``ticks`` times per run; return per-run results."""
+    """Step the ROS-free plant ``ticks`` times per run; return runs, step times, time step."""
     from sim_bridge.plant import BipedPlant
     plant = BipedPlant()
     results, step_times = [], []
@@ -70,9 +70,10 @@ def bench_plant(runs, ticks):
             step_times.extend(times)
             results.append({'run': run, 'rtf': ticks * plant.time_step / wall,
                             'fallen': bool(plant.observe().truth.fallen)})
+        time_step = plant.time_step
     finally:
         plant.close()
-    return results, step_times
+    return results, step_times, time_step
 
 
 # ------------------------------------------------------- controller process
@@ -203,7 +204,7 @@ def main(argv=None):
     except ImportError:
         sys.path.insert(0, str(REPO))
     load_start = os.getloadavg()[0]
-    plant_runs, step_times = bench_plant(args.runs, args.ticks)
+    plant_runs, step_times, time_step = bench_plant(args.runs, args.ticks)
     plant_rtf = statistics.median(r['rtf'] for r in plant_runs)
     result = {
         'title': 'Simulation real-time factor: plant alone vs through sim_bridge (lockstep)',
@@ -216,11 +217,15 @@ def main(argv=None):
         'plant_rtf_median': plant_rtf,
         'plant_step_us_median': 1e6 * statistics.median(step_times),
         'plant_step_us_p99': 1e6 * percentile(step_times, 99),
+        # time step / median step time: what an uncontended core would give; on a
+        # shared machine the run-time ratio above is dragged down by preemptions.
+        'plant_rtf_from_median_step': time_step / statistics.median(step_times),
     }
     print(f'CPU: {result["cpu"]} ({result["cores"]} cores)')
     print(f'plant alone: real-time factor {plant_rtf:6.1f}x (median of {args.runs} runs), '
           f'step {result["plant_step_us_median"]:.0f} us median, '
-          f'{result["plant_step_us_p99"]:.0f} us p99')
+          f'{result["plant_step_us_p99"]:.0f} us p99 '
+          f'(1 ms / median step = {result["plant_rtf_from_median_step"]:.1f}x)')
     bridge_rows = []
     for period in args.periods:
         bridge = bench_bridge(args.runs, args.ticks, args.timeout, period)
@@ -229,12 +234,15 @@ def main(argv=None):
                'bridge_rtf_median': rtf,
                'bridge_rtf_min': min(r['rtf'] for r in bridge['runs']),
                'exchange_ms_median': statistics.median(bridge['tick_ms']),
-               'exchange_ms_p99': percentile(bridge['tick_ms'], 99)}
+               'exchange_ms_p99': percentile(bridge['tick_ms'], 99),
+               'rtf_from_median_exchange':
+                   period * time_step * 1e3 / statistics.median(bridge['tick_ms'])}
         bridge_rows.append(row)
         result[f'bridge_rtf_median_period_{period}'] = rtf
         print(f'bridge lockstep, {period:3d} step(s) per command: real-time factor '
               f'{rtf:6.2f}x (median of {args.runs} runs), one exchange '
-              f'{row["exchange_ms_median"]:.3f} ms median, {row["exchange_ms_p99"]:.3f} ms p99')
+              f'{row["exchange_ms_median"]:.3f} ms median, {row["exchange_ms_p99"]:.3f} ms p99 '
+              f'(period / median exchange = {row["rtf_from_median_exchange"]:.2f}x)')
     result['bridge'] = bridge_rows
     result['load_average_1min'] = f'{load_start:.1f} at start, {os.getloadavg()[0]:.1f} at end'
     print(f'load average (1 min): {result["load_average_1min"]}')
@@ -246,7 +254,8 @@ def main(argv=None):
         '(Fast DDS); each command costs one DDS round trip plus the bridge publishing four '
         'state messages, so at 1 step per command the real-time factor is bounded by '
         '1 ms / round trip. control_period_steps > 1 exchanges a command every N steps. '
-        'The machine is shared: compare numbers from the same run only. '
+        'The machine is shared: compare numbers from the same run only; the '
+        '"from median" factors discount preemption by other processes. '
         'Target without ROS: >= 20x.')
     if args.json:
         args.json.write_text(json.dumps(result, indent=2) + '\n')
