@@ -25,8 +25,8 @@ from test_bridge_node import Harness
 pytestmark = [pytest.mark.ros, pytest.mark.sim]
 
 GOOD = [0.5, 1.0, -0.5, -1.0]  # [N m]
-FUZZ = dict(deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
-                                                  HealthCheck.too_slow])
+FUZZ = {'deadline': None, 'suppress_health_check': [HealthCheck.function_scoped_fixture,
+                                                    HealthCheck.too_slow]}
 
 
 @pytest.fixture(scope='module')
