@@ -13,7 +13,8 @@ Two measurements in the same run, on the same machine:
 Every run starts from a reset; the figures are medians over the runs, and
 medians and p99 of the per-step wall time. Usage::
 
-    python benchmarks/bench_bridge.py [--runs 7] [--ticks 2000] [--json out.json]
+    python benchmarks/bench_bridge.py [--runs 11] [--ticks 1000] [--periods 1 5]
+                                      [--json out.json]
 
 ROS_DOMAIN_ID is taken from the environment (ROS_AUTOMATIC_DISCOVERY_RANGE is
 set to LOCALHOST if unset).
@@ -186,8 +187,10 @@ def bench_bridge(runs, ticks, timeout, period=1):
 def main(argv=None):
     """Run both measurements, print them, and optionally write JSON."""
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
-    parser.add_argument('--runs', type=int, default=7)
-    parser.add_argument('--ticks', type=int, default=2000, help='physics steps per run')
+    parser.add_argument('--runs', type=int, default=11)
+    # 1 s per run: with only the standing efforts held the robot is still upright
+    # (it falls later, and a fallen robot is not what is worth timing).
+    parser.add_argument('--ticks', type=int, default=1000, help='physics steps per run')
     parser.add_argument('--timeout', type=float, default=600.0, help='[s] overall bound')
     parser.add_argument('--periods', type=int, nargs='+', default=[1, 5],
                         help='control_period_steps values to measure the bridge with')
