@@ -341,8 +341,7 @@ def test_bad_commands_are_dropped_and_reported(harness):
     good = [0.5, 1.0, -0.5, -1.0]
     h.command = good
     h.run_ticks(1)
-    _settle(h)
-    count = len(h.joint_states)
+    waiting_at = ns(_settle(h).header.stamp)
     h.send([1.0, 2.0, 3.0])
     assert h.wait_log('dropped effort command: effort command has 3 values, expected 4')
     h.send([1.0, math.nan, 3.0, 4.0])
@@ -352,7 +351,9 @@ def test_bad_commands_are_dropped_and_reported(harness):
                       and 'rejected' in s.message)
     assert values['accepted_commands'] == '1'
     assert values['efforts'] == '0.5 1 -0.5 -1'  # the good command is still held
-    assert len(h.joint_states) == count  # dropped commands do not advance lockstep
+    # Dropped commands do not advance lockstep.
+    assert round(h.bridge.sim_time * 1e9) == waiting_at
+    assert max(ns(m.header.stamp) for m in list(h.joint_states)) == waiting_at
 
 
 def test_command_timeout_zeroes_the_efforts(harness):
