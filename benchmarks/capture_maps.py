@@ -53,6 +53,11 @@ def model_recoverable(state):
         solve_primitive(state, IDENTIFIED, 'UTB', theta_max=DEFAULT_THETA_MAX)
     except UnrecoverableDisturbance:
         return False
+    except ValueError:
+        # hip_reflex.solver._stb_duration raises a math domain error for
+        # |S0| just below Phi (Newton overshoots w = 1); T would be unbounded
+        # there anyway (reported to the solver's owner).
+        return False
     return True
 
 
