@@ -22,7 +22,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 # The package's own sources; build/, install/, log/ and .venv/ are not ours.
 SOURCES = [str(REPO / p) for p in (
-    'hip_reflex', 'sim_bridge', 'launch', 'test', 'benchmarks', 'setup.py')
+    'hip_reflex', 'sim_bridge', 'launch', 'test', 'benchmarks', 'scripts', 'setup.py')
     if (REPO / p).exists()]
 
 
