@@ -28,6 +28,7 @@ JSON (``--json PATH``).  At most 2 worker processes.
 """
 
 import argparse
+from dataclasses import replace
 import json
 import math
 import multiprocessing
@@ -43,6 +44,19 @@ CONTROLLERS = ('closed_loop', 'open_loop', 'lqr', 'pratt')
 LABELS = {'closed_loop': 'closed-loop reflex', 'open_loop': 'open-loop primitive + LQR',
           'lqr': 'tuned LQR', 'pratt': 'Pratt + LQR'}
 FRACTIONS = (0.25, 0.5, 0.65, 0.8, 0.9, 1.0)
+#: One fault group at a time (the others off), for ``--breakdown``.
+GROUPS = {
+    'IMU noise': {'pitch_noise': 0.001, 'gyro_noise': 0.01, 'accel_noise': 0.05},
+    'IMU bias': {'pitch_bias': 0.0002, 'gyro_bias': 0.0005},
+    'encoder noise': {'joint_position_noise': 5e-4, 'joint_velocity_noise': 0.01},
+    '10 % drops': {'drop_probability': 0.1},
+    '1-5 ms delay': {'delay_ticks': (1, 5)},
+    'mass +-20 %': {'mass_error': 0.2},
+    'inertia +-20 %': {'inertia_error': 0.2},
+    'CoM height +-20 %': {'com_height_error': 0.2},
+    'SEA stiffness +-30 %': {'stiffness_error': 0.3},
+}
+BREAKDOWN_CONTROLLERS = ('closed_loop', 'lqr')
 DURATION = 4.0  # [s]
 HOLD = 0.5  # [s] recovered for this long ends the episode
 
@@ -88,6 +102,47 @@ def _job(job):
     return i, k, seed, out
 
 
+def _group_job(job):
+    g, k, x_dot, seed = job
+    faults = replace(NO_FAULTS, **GROUPS[g])
+    return g, k, {c: episode(c, x_dot, seed, faults) for c in BREAKDOWN_CONTROLLERS}
+
+
+def breakdown(limit, fraction, n, seed, workers):
+    """Each fault group alone at one push size: rows per group and controller."""
+    jobs = [(g, k, fraction * limit, seed + k) for g in GROUPS for k in range(n)]
+    results = {}
+    with multiprocessing.Pool(workers) as pool:
+        for g, k, res in pool.imap_unordered(_group_job, jobs):
+            results[(g, k)] = res
+    rows = []
+    for g in GROUPS:
+        for c in BREAKDOWN_CONTROLLERS:
+            runs = [results[(g, k)][c] for k in range(n)]
+            ok = sum(bool(r[0]) for r in runs)
+            low, high = wilson(ok, n)
+            times = [r[2] for r in runs if r[0]]
+            rows.append({'faults': g, 'controller': c, 'recovered': ok, 'n': n,
+                         'rate': ok / n, 'ci_low': low, 'ci_high': high,
+                         'falls': sum(bool(r[1]) for r in runs),
+                         'median_time': float(np.median(times)) if times else None})
+    return rows
+
+
+def breakdown_markdown(rows, limit, fraction, seed):
+    """Return the markdown table of a breakdown."""
+    lines = [f'Each fault group alone, push x_dot0 = {fraction * limit:.3f} m/s '
+             f'({fraction:.2f} of the fault-free limit), seeds {seed} + k:', '',
+             '| faults | controller | recovered | rate [95 % CI] | falls | median recovery [s] |',
+             '|---|---|---|---|---|---|']
+    for r in rows:
+        t = '-' if r['median_time'] is None else f'{r["median_time"]:.2f}'
+        lines.append(f'| {r["faults"]} | {LABELS[r["controller"]]} | {r["recovered"]}/{r["n"]} '
+                     f'| {r["rate"]:.3f} [{r["ci_low"]:.3f}, {r["ci_high"]:.3f}] '
+                     f'| {r["falls"]} | {t} |')
+    return '\n'.join(lines) + '\n'
+
+
 def wilson(successes, n):
     """Return the Wilson 95 % interval of a binomial proportion."""
     ci = binomtest(successes, n).proportion_ci(confidence_level=0.95, method='wilson')
@@ -113,7 +168,7 @@ def summarise(results, fractions, limit, n):
 
 
 def targets(table):
-    """Check the issue 8 targets; return a list of (statement, met, detail)."""
+    """Check the issue 8 targets; return a list of {target, met, detail}."""
     rows = {(r['fraction'], r['controller']): r for r in table}
     fractions = sorted({r['fraction'] for r in table})
     out = []
@@ -122,15 +177,18 @@ def targets(table):
         ok = sum(r['recovered'] for r in sel)
         n = sum(r['n'] for r in sel)
         low, high = wilson(ok, n)
-        out.append((f'closed-loop reflex recovers >= {rate:.0%} of pushes up to '
-                    f'{bound:.0%} of its fault-free region',
-                    ok / n >= rate, f'{ok}/{n} = {ok / n:.3f} (95 % CI {low:.3f}-{high:.3f}); '
-                    f'the interval lower bound {"meets" if low >= rate else "does not meet"} it'))
+        out.append({'target': f'closed-loop reflex recovers >= {rate:.0%} of pushes up to '
+                              f'{bound:.0%} of its fault-free region',
+                    'met': ok / n >= rate,
+                    'detail': f'{ok}/{n} = {ok / n:.3f} (95 % CI {low:.3f}-{high:.3f}); the '
+                              f'interval lower bound '
+                              f'{"meets" if low >= rate else "does not meet"} it'})
     worse = [f for f in fractions
              if rows[(f, 'closed_loop')]['recovered'] < rows[(f, 'lqr')]['recovered']]
-    out.append(('closed-loop reflex never recovers fewer pushes than the tuned LQR',
-                not worse, 'worse at fractions ' + ', '.join(f'{f:.2f}' for f in worse)
-                if worse else 'at no push size'))
+    out.append({'target': 'closed-loop reflex never recovers fewer pushes than the tuned LQR',
+                'met': not worse,
+                'detail': 'worse at fractions ' + ', '.join(f'{f:.2f}' for f in worse)
+                if worse else 'at no push size'})
     return out
 
 
@@ -150,8 +208,8 @@ def markdown(out):
                      f'| {r["recovered"]}/{r["n"]} | {r["rate"]:.3f} [{r["ci_low"]:.3f}, '
                      f'{r["ci_high"]:.3f}] | {r["falls"]} | {times} |')
     lines += ['', '| target | met | detail |', '|---|---|---|']
-    for statement, met, detail in out['targets']:
-        lines.append(f'| {statement} | {"yes" if met else "NO"} | {detail} |')
+    for t in out['targets']:
+        lines.append(f'| {t["target"]} | {"yes" if t["met"] else "NO"} | {t["detail"]} |')
     return '\n'.join(lines) + '\n'
 
 
@@ -164,6 +222,8 @@ def main():
     parser.add_argument('--workers', type=int, default=2, choices=(1, 2))
     parser.add_argument('--limit', type=float, default=None,
                         help='fault-free limit x_dot0 [m/s] (default: bisection)')
+    parser.add_argument('--breakdown', type=float, default=None, metavar='FRACTION',
+                        help='instead: each fault group alone at this fraction of the limit')
     parser.add_argument('--json', default=None)
     parser.add_argument('--markdown', default=None)
     args = parser.parse_args()
@@ -172,6 +232,20 @@ def main():
     from hip_reflex.control_defaults import IDENTIFIED
     limit = fault_free_limit() if args.limit is None else args.limit
     print(f'fault-free limit of the closed-loop reflex: x_dot0 = {limit:.4f} m/s', flush=True)
+    if args.breakdown is not None:
+        rows = breakdown(limit, args.breakdown, n, args.seed, args.workers)
+        text = breakdown_markdown(rows, limit, args.breakdown, args.seed)
+        print(text)
+        if args.markdown:
+            with open(args.markdown, 'w') as handle:
+                handle.write(text)
+        if args.json:
+            with open(args.json, 'w') as handle:
+                json.dump({'title': 'Robustness Monte Carlo: one fault group at a time',
+                           'cpu': cpu_name(), 'limit': limit, 'fraction': args.breakdown,
+                           'n': n, 'seed': args.seed, 'seconds': time.time() - start,
+                           'table': rows}, handle, indent=1)
+        return
     faults = FaultConfig()
     jobs = [(i, k, f * limit, args.seed + 1000 * i + k, faults)
             for i, f in enumerate(FRACTIONS) for k in range(n)]
@@ -183,7 +257,8 @@ def main():
             if done % 10 == 0:
                 print(f'{done}/{len(jobs)} draws, {time.time() - start:.0f} s', flush=True)
     table = summarise(results, FRACTIONS, limit, n)
-    out = {'cpu': cpu_name(), 'phi': IDENTIFIED.phi, 'limit': limit, 'n': n,
+    out = {'title': 'Robustness Monte Carlo (faults and model error, SEA biped, no ROS)',
+           'cpu': cpu_name(), 'phi': IDENTIFIED.phi, 'limit': limit, 'n': n,
            'seeds': f'{args.seed} + 1000 i + k (i push size 0-{len(FRACTIONS) - 1}, '
                     f'k draw 0-{n - 1})',
            'faults': faults.__dict__ | {'delay_ticks': list(faults.delay_ticks)},
