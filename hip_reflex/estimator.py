@@ -259,6 +259,9 @@ class Estimator:
         self._accepted_imu = 0
         self._names_cache = None
         self._index_cache = None
+        #: Reason (of :data:`REJECT_REASONS`) the last update was rejected for; None if
+        #: it was accepted (or before the first update).
+        self.last_rejection: Optional[str] = None
         self.reset()
 
     # Public API -----------------------------------------------------------------
@@ -328,7 +331,9 @@ class Estimator:
             state = self._combine(joints, self._imu)
         except _Reject as rejection:
             self._counts[rejection.reason] += 1
+            self.last_rejection = rejection.reason
             return False
+        self.last_rejection = None
         self._joints = joints
         self._state = state
         self._accepted_joints += 1
@@ -359,7 +364,9 @@ class Estimator:
             state = self._combine(self._joints, imu)
         except _Reject as rejection:
             self._counts[rejection.reason] += 1
+            self.last_rejection = rejection.reason
             return False
+        self.last_rejection = None
         self._imu = imu
         self._state = state
         self._accepted_imu += 1

@@ -253,9 +253,6 @@ def test_rejections_are_counted_in_diagnostics(rig):
     assert rig.reflex.commands_per_tick_violations == 0
 
 
-@pytest.mark.xfail(strict=True, reason='sensor_input does not pass a clock to the estimator: '
-                   'one far-future stamp is accepted, then every good sample is stale_stamp '
-                   'and the node stops commanding (reported to the lead)')
 def test_a_far_future_stamp_does_not_lock_out_the_good_stream(ros):
     r = Rig()
     try:

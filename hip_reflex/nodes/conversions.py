@@ -12,9 +12,10 @@ message it cannot read at all (the callbacks count and drop those).
 import math
 from typing import Optional
 
-from hip_reflex.estimator import Estimator, ImuSample, JointSample
+from hip_reflex.estimator import Estimator, EstimatorConfig, ImuSample, JointSample
 from hip_reflex.nodes.layouts import labelled_array, LabelledArray, STATE_LABELS
 from hip_reflex.robot_model import RobotModel
+from hip_reflex.stamp_reference import STREAM_TOLERANCE
 from rclpy.duration import Duration
 from rclpy.time import Time
 from std_msgs.msg import Float64MultiArray
@@ -56,8 +57,13 @@ def imu_sample_from_msg(msg) -> ImuSample:
 
 
 def make_estimator(model: RobotModel) -> Estimator:
-    """Return a fresh estimator for ``model``."""
-    return Estimator(model)
+    """
+    Return a fresh estimator for ``model``.
+
+    Its future-stamp tolerance is ``STREAM_TOLERANCE``: the nodes check each
+    stream against its own time base (``hip_reflex.stamp_reference``).
+    """
+    return Estimator(model, EstimatorConfig(future_tolerance=STREAM_TOLERANCE))
 
 
 def state_to_msg(stamp: float, estimate, stable_offset: float,

@@ -28,6 +28,14 @@ composed ``reflex_node`` has exactly one, each standalone node has its own.
 * A malformed message never raises out of a callback: it is counted
   (``malformed_joint_states``, ``malformed_imu``) and dropped; samples the
   estimator rejects are counted per reason (``rejected_<reason>``).
+* Future stamps: each sample is checked against ``now`` of its stream's
+  :class:`hip_reflex.stamp_reference.StampReference` on the node's ROS clock
+  (sim time under ``use_sim_time``): the stream may not run ahead of the
+  node's clock by more than ``EstimatorConfig.future_tolerance`` since its
+  last accepted sample, whatever the offset between the robot's clock and
+  the node's.  So one far-future stamp is rejected (``future_stamp``) instead
+  of locking out every later sample as ``stale_stamp``.  Re-syncs after a real
+  forward jump of the robot's time base are counted (``stamp_resyncs``).
 """
 
 from dataclasses import dataclass
@@ -36,6 +44,7 @@ from typing import Callable, Optional
 
 from hip_reflex.estimator import EstimatedState
 from hip_reflex.nodes import conversions
+from hip_reflex.stamp_reference import StampReference
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
@@ -98,6 +107,9 @@ class SensorInput:
         self._joint_arrival = now  # [s] steady clock
         self._imu_arrival = now
         self._last_tick_stamp = None
+        self._ros_clock = node.get_clock()  # sim time under use_sim_time
+        self._joint_reference = StampReference()
+        self._imu_reference = StampReference()
         self.stale = False
         self.ticks = 0
         self._joint_sub = node.create_subscription(
@@ -115,6 +127,13 @@ class SensorInput:
     def set_estimator(self, estimator) -> None:
         """Use a new estimator (after a robot-model change)."""
         self._estimator = estimator
+        self._joint_reference.reset()
+        self._imu_reference.reset()
+
+    def _clock_now(self):
+        """Return the node's ROS time [s], or None before it is valid (sim time, no /clock)."""
+        nanoseconds = self._ros_clock.now().nanoseconds
+        return nanoseconds * 1e-9 if nanoseconds > 0 else None
 
     def restart_watchdog(self) -> None:
         """(Re)create the watchdog timer (period: see the module docstring)."""
@@ -134,12 +153,15 @@ class SensorInput:
             self._node.get_logger().warning(f'dropped a malformed /imu/data: {exc}',
                                             throttle_duration_sec=5.0)
             return
-        if not self._estimator.update_imu(sample):
-            self._report_rejections()
+        clock = self._clock_now()
+        reference = self._imu_reference
+        if not self._estimator.update_imu(sample, now=reference.now(clock)):
+            self._rejected(reference)
             if self._waiting_stamp is not None:  # the waiting tick's IMU sample is bad
                 self._waiting_stamp = None
                 self._diagnostics.count('ticks_dropped_bad_imu')
             return
+        self._accepted(reference, sample.stamp, clock)
         self._imu_arrival = time.monotonic()
         self._imu_fresh = True
         waiting = self._waiting_stamp
@@ -156,9 +178,12 @@ class SensorInput:
             self._node.get_logger().warning(f'dropped a malformed /joint_states: {exc}',
                                             throttle_duration_sec=5.0)
             return
-        if not self._estimator.update_joints(sample):
-            self._report_rejections()
+        clock = self._clock_now()
+        reference = self._joint_reference
+        if not self._estimator.update_joints(sample, now=reference.now(clock)):
+            self._rejected(reference)
             return
+        self._accepted(reference, sample.stamp, clock)
         self._joint_arrival = arrival
         stamp = sample.stamp
         imu_stamp = self._estimator.last_imu_stamp
@@ -190,6 +215,27 @@ class SensorInput:
             if self._on_resume is not None:
                 self._on_resume()
         self._on_tick(Tick(stamp, estimate))
+
+    def _accepted(self, reference, stamp: float, clock) -> None:
+        resyncs = reference.resyncs
+        reference.accepted(stamp, clock)
+        if reference.resyncs != resyncs:
+            self._diagnostics.count('stamp_resyncs')
+            self._node.get_logger().warning(
+                f'sensor stamps jumped ahead of the clock: re-synced at {stamp:.6f} s')
+
+    def _rejected(self, reference) -> None:
+        if reference.rejected(self._estimator.last_rejection):
+            # Stamps behind the last accepted one, again and again: that one was bad or
+            # the sender's time went back.  Forget the last samples, take the next as new.
+            self._estimator.reset()
+            self._joint_reference.reset()
+            self._imu_reference.reset()
+            self._waiting_stamp = None
+            self._last_tick_stamp = None
+            self._diagnostics.count('stamp_resyncs')
+            self._node.get_logger().warning('sensor stamps went back: estimator reset')
+        self._report_rejections()
 
     def _report_rejections(self) -> None:
         counts = self._estimator.rejection_counts()
