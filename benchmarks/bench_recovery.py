@@ -38,6 +38,8 @@ def main():
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--seeds', type=int, default=7)
+    parser.add_argument('--first-seed', type=int, default=0,
+                        help='seeds first-seed ... first-seed + seeds - 1')
     parser.add_argument('--controllers', default=','.join(CONTROLLERS))
     parser.add_argument('--duration', type=float, default=4.0)
     parser.add_argument('--json', default=None)
@@ -49,7 +51,7 @@ def main():
             config = controller_config(controller)
             for name, scenario in PAPER_SCENARIOS.items():
                 times, falls = [], 0
-                for seed in range(args.seeds):
+                for seed in range(args.first_seed, args.first_seed + args.seeds):
                     r = run_episode(config, scenario, duration=args.duration, seed=seed,
                                     plant=plant, record=False, stop_on_recovery=0.5)
                     falls += r.fallen
@@ -58,7 +60,8 @@ def main():
                     'median': float(np.median(times)), 'worst': float(np.max(times)),
                     'times': times, 'falls': falls, 'recovered': sum(math.isfinite(t)
                                                                      for t in times)}
-    print(f'CPU: {cpu_name()}; {args.seeds} seeds of sensor noise, SEA actuators')
+    print(f'CPU: {cpu_name()}; seeds {args.first_seed}..{args.first_seed + args.seeds - 1} '
+          f'of sensor noise, SEA actuators')
     print(f'{"controller":12s} {"scenario":8s} {"median [s]":>10s} {"worst [s]":>9s} '
           f'{"recovered":>9s} {"falls":>5s} {"/ LQR":>6s}')
     for (controller, name), r in results.items():
@@ -67,7 +70,7 @@ def main():
         print(f'{controller:12s} {name:8s} {r["median"]:10.3f} {r["worst"]:9.3f} '
               f'{r["recovered"]:6d}/{args.seeds:<2d} {r["falls"]:5d} {ratio:6.2f}')
     if args.json:
-        out = {'cpu': cpu_name(), 'seeds': args.seeds,
+        out = {'cpu': cpu_name(), 'seeds': args.seeds, 'first_seed': args.first_seed,
                'results': [dict(controller=c, scenario=s, **r) for (c, s), r in results.items()]}
         with open(args.json, 'w') as handle:
             json.dump(out, handle, indent=1)

@@ -104,7 +104,7 @@ class ClosedLoopConfig:
     remainder_s_tolerance: float = 0.03  # [m/s]
     continue_fresh: bool = False
     max_stages: int = 4
-    stage_duration: float = 0.4  # [s]
+    stage_duration: float = 0.38  # [s]
     orbit_tail: bool = True
     tracking_q: Optional[tuple] = None
     pitch_guard: float = 1.3  # [rad]
