@@ -6,8 +6,8 @@ of its last state arrived, or after ``lockstep_timeout``); ``reflex_node``
 and an injector run in this process.  The injector answers a seeded random
 fifth of the bridge's ``/joint_states`` with one malformed ``/joint_states``
 or ``/imu/data`` of a known defect (NaN or inf, wrong lengths, a missing or
-duplicated joint, a zero or non-normalised quaternion, an old stamp, a huge
-value) on the same topics, and gives the robot a small push through
+duplicated joint, a zero or non-normalised quaternion, an old or a far-future
+stamp, a huge value) on the same topics, and gives the robot a small push through
 ``/sim_bridge/impulse`` midway.  Asserted: the robot stays up and ends at
 rest (ground truth), every effort command that goes out is finite and within
 the joint limits, the reflex keeps commanding, every defect that reached the
@@ -48,7 +48,7 @@ DEFECTS = {  # kind -> the estimator's reason
     'missing': 'missing_joint', 'duplicate': 'duplicate_joint', 'huge_angle': 'out_of_range',
     'old_joints': 'stale_stamp', 'zero_quat': 'bad_quaternion',
     'scaled_quat': 'bad_quaternion', 'nan_gyro': 'non_finite', 'huge_gyro': 'out_of_range',
-    'old_imu': 'stale_stamp'}
+    'old_imu': 'stale_stamp', 'future_joints': 'future_stamp', 'future_imu': 'future_stamp'}
 
 
 @pytest.fixture(scope='module', autouse=True)
@@ -62,7 +62,7 @@ def ros():
 def garbage(kind, joints, rng):
     """Return ``(topic, message)``: a copy of the bridge's joint state with one defect."""
     stamp = joints.header.stamp
-    if kind.endswith('quat') or kind in ('nan_gyro', 'huge_gyro', 'old_imu'):
+    if kind.endswith('quat') or kind in ('nan_gyro', 'huge_gyro', 'old_imu', 'future_imu'):
         imu = Imu()
         imu.header.stamp = stamp
         imu.header.frame_id = MARK
@@ -76,6 +76,8 @@ def garbage(kind, joints, rng):
             imu.angular_velocity.y = math.nan
         elif kind == 'huge_gyro':
             imu.angular_velocity.y = 1e6
+        elif kind == 'future_imu':
+            imu.header.stamp.sec = stamp.sec + 100_000  # 28 h ahead
         else:
             imu.header.stamp.sec = max(0, stamp.sec - 1)  # an old stamp
             if stamp.sec == 0:
@@ -107,6 +109,8 @@ def garbage(kind, joints, rng):
         msg.effort = list(msg.effort) + [0.0]
     elif kind == 'huge_angle':
         msg.position[i] = 1e12
+    elif kind == 'future_joints':
+        msg.header.stamp.sec = stamp.sec + 100_000
     else:
         if stamp.sec == 0:
             return None

@@ -4,7 +4,8 @@ Property-based fuzzing of the composed ``reflex_node`` over real DDS (issue 8 it
 A feeder node (``test_nodes_harness.Harness``) publishes malformed
 ``/joint_states`` and ``/imu/data`` between good ticks of a standing robot:
 NaN and inf, wrong array lengths, missing or duplicated joint names, zero or
-non-normalised quaternions, stamps in the past, huge values, bursts of one
+non-normalised quaternions, stamps in the past or the far future, huge
+values, bursts of one
 stamp and gaps.  Each defect is a valid message with one known fault, so its
 rejection reason is known here.  Properties: the defect is rejected with that
 reason, the next good tick gets exactly one command, every command that goes
@@ -107,7 +108,8 @@ def defect(draw, model, stamp, last_stamp):
     kind = draw(st.sampled_from([
         'nan_position', 'nan_velocity', 'short', 'long', 'effort_length', 'missing',
         'duplicate', 'huge_angle', 'huge_rate', 'stale_joints', 'zero_quat', 'scaled_quat',
-        'nan_quat', 'nan_gyro', 'nan_accel', 'huge_gyro', 'stale_imu']))
+        'nan_quat', 'nan_gyro', 'nan_accel', 'huge_gyro', 'stale_imu', 'future_joints',
+        'future_imu']))
     if kind in ('nan_position', 'nan_velocity', 'huge_angle', 'huge_rate'):
         values = list(joints.position if kind in ('nan_position', 'huge_angle')
                       else joints.velocity)
@@ -143,6 +145,11 @@ def defect(draw, model, stamp, last_stamp):
         joints.velocity = list(joints.velocity) + [0.0]
         joints.effort = list(joints.effort) + [0.0]
         return 'duplicate_joint', joints, None
+    if kind in ('future_joints', 'future_imu'):
+        # Far ahead of the stream's own time base (more than the node's 1 h tolerance).
+        ahead = sensor_messages(model, stamp + draw(st.floats(2.0 * 3600.0, 1.0e9)))
+        return ('future_stamp',) + ((ahead[0], None) if kind == 'future_joints'
+                                    else (None, ahead[1]))
     if kind in ('stale_joints', 'stale_imu'):
         # A fraction of the last accepted stamp (the strategy must not depend on it).
         old = sensor_messages(model, last_stamp * draw(st.floats(0.0, 0.999)))
