@@ -77,7 +77,11 @@ class EpisodeResult:
 
     Arrays are per tick: ``time`` [s], ``truth`` (n, 4) ground truth
     ``(x, x_dot, theta, theta_dot)`` with ``x`` relative to the foot centre,
-    ``estimate`` (n, 4), ``tau`` commanded hip torque [N m], ``modes`` (str).
+    ``estimate`` (n, 4), ``tau`` commanded hip torque [N m], ``modes`` (str;
+    empty and ``estimate`` unset without ``record``).  ``events``: detector
+    events; ``fallen``: the plant's fall flag; ``recovery_time`` [s] or None
+    (:func:`recovery_time`); ``peak_pitch`` max ``|theta|`` [rad];
+    ``mode_switches``: commander mode changes; ``info``: free-form extras.
     """
 
     time: np.ndarray
