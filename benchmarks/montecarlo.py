@@ -143,6 +143,46 @@ def breakdown_markdown(rows, limit, fraction, seed):
     return '\n'.join(lines) + '\n'
 
 
+#: Fault-draw entries for the sensitivity table: (label, key, function of the value).
+SENSITIVITY = (('mass', 'mass_scale', lambda v: abs(v - 1.0)),
+               ('trunk inertia', 'inertia_scale', lambda v: abs(v - 1.0)),
+               ('CoM height', 'com_height_scale', lambda v: abs(v - 1.0)),
+               ('hip stiffness', 'hip_stiffness_scale', lambda v: abs(v - 1.0)),
+               ('knee stiffness', 'knee_stiffness_scale', lambda v: abs(v - 1.0)),
+               ('delay', 'delay_ticks', float))
+
+
+def sensitivity(draws, controllers=('closed_loop', 'lqr')):
+    """
+    Recovery rate over all push sizes split at the median of each fault's size.
+
+    ``draws`` maps ``'i,k'`` to ``{controller: [recovered, fallen, time, draw dict]}``
+    (the JSON of a run).  Returns rows ``{fault, controller, small, large}`` with
+    ``'ok/n'`` strings for the draws below and at or above the median.
+    """
+    rows = []
+    for label, key, size in SENSITIVITY:
+        values = [size(r[controllers[0]][3][key]) for r in draws.values()]
+        cut = float(np.median(values))
+        for c in controllers:
+            small = [bool(r[c][0]) for r in draws.values() if size(r[c][3][key]) < cut]
+            large = [bool(r[c][0]) for r in draws.values() if size(r[c][3][key]) >= cut]
+            rows.append({'fault': label, 'split': cut, 'controller': c,
+                         'small': f'{sum(small)}/{len(small)}',
+                         'large': f'{sum(large)}/{len(large)}'})
+    return rows
+
+
+def median_ci(times, seed=0):
+    """Percentile-bootstrap 95 % interval of the median recovery time (None if < 3)."""
+    if len(times) < 3:
+        return None
+    from scipy.stats import bootstrap
+    res = bootstrap((np.asarray(times),), np.median, n_resamples=2000, method='percentile',
+                    random_state=np.random.default_rng(seed))
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
 def wilson(successes, n):
     """Return the Wilson 95 % interval of a binomial proportion."""
     ci = binomtest(successes, n).proportion_ci(confidence_level=0.95, method='wilson')
@@ -163,6 +203,7 @@ def summarise(results, fractions, limit, n):
                 'recovered': ok, 'n': n, 'rate': ok / n, 'ci_low': low, 'ci_high': high,
                 'falls': sum(bool(r[1]) for r in runs),
                 'median_time': float(np.median(times)) if times else None,
+                'median_time_ci': median_ci(times),
                 'p90_time': float(np.percentile(times, 90)) if times else None})
     return table
 
@@ -199,14 +240,21 @@ def markdown(out):
              f'{out["n"]} fault draws per push size, seeds {out["seeds"]}; '
              f'{out["episodes"]} episodes in {out["seconds"]:.0f} s on {out["cpu"]}.', '',
              '| push x_dot0 [m/s] (fraction of limit) | controller | recovered | rate '
-             '[95 % CI] | falls | recovery time median / p90 [s] |',
+             '[95 % CI] | falls | recovery time median [95 % CI] / p90 [s] |',
              '|---|---|---|---|---|---|']
     for r in out['table']:
+        ci = r.get('median_time_ci')
+        ci = '' if not ci else f' [{ci[0]:.2f}, {ci[1]:.2f}]'
         times = ('-' if r['median_time'] is None
-                 else f'{r["median_time"]:.2f} / {r["p90_time"]:.2f}')
+                 else f'{r["median_time"]:.2f}{ci} / {r["p90_time"]:.2f}')
         lines.append(f'| {r["x_dot0"]:.3f} ({r["fraction"]:.2f}) | {LABELS[r["controller"]]} '
                      f'| {r["recovered"]}/{r["n"]} | {r["rate"]:.3f} [{r["ci_low"]:.3f}, '
                      f'{r["ci_high"]:.3f}] | {r["falls"]} | {times} |')
+    lines += ['', 'Recovery rate (all push sizes) by fault size, split at its median:', '',
+              '| fault | split at | controller | below | at or above |', '|---|---|---|---|---|']
+    for r in sensitivity(out['draws']):
+        lines.append(f'| {r["fault"]} | {r["split"]:.3g} | {LABELS[r["controller"]]} '
+                     f'| {r["small"]} | {r["large"]} |')
     lines += ['', '| target | met | detail |', '|---|---|---|']
     for t in out['targets']:
         lines.append(f'| {t["target"]} | {"yes" if t["met"] else "NO"} | {t["detail"]} |')
@@ -224,9 +272,24 @@ def main():
                         help='fault-free limit x_dot0 [m/s] (default: bisection)')
     parser.add_argument('--breakdown', type=float, default=None, metavar='FRACTION',
                         help='instead: each fault group alone at this fraction of the limit')
+    parser.add_argument('--rerender', default=None, metavar='JSON',
+                        help='instead: rebuild the tables from the JSON of a run')
     parser.add_argument('--json', default=None)
     parser.add_argument('--markdown', default=None)
     args = parser.parse_args()
+    if args.rerender:
+        with open(args.rerender) as handle:
+            out = json.load(handle)
+        out['table'] = summarise(
+            {tuple(int(v) for v in key.split(',')): r for key, r in out['draws'].items()},
+            out['fractions'], out['limit'], out['n'])
+        out['targets'] = targets(out['table'])
+        text = markdown(out)
+        print(text)
+        if args.markdown:
+            with open(args.markdown, 'w') as handle:
+                handle.write(text)
+        return
     n = 6 if args.quick else args.n
     start = time.time()
     from hip_reflex.control_defaults import IDENTIFIED
