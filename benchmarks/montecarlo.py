@@ -272,6 +272,9 @@ def main():
                         help='fault-free limit x_dot0 [m/s] (default: bisection)')
     parser.add_argument('--breakdown', type=float, default=None, metavar='FRACTION',
                         help='instead: each fault group alone at this fraction of the limit')
+    parser.add_argument('--no-model-error', action='store_true',
+                        help='sensor faults and SEA stiffness only (mass, inertia, CoM '
+                             'height nominal)')
     parser.add_argument('--rerender', default=None, metavar='JSON',
                         help='instead: rebuild the tables from the JSON of a run')
     parser.add_argument('--json', default=None)
@@ -310,6 +313,8 @@ def main():
                            'table': rows}, handle, indent=1)
         return
     faults = FaultConfig()
+    if args.no_model_error:
+        faults = replace(faults, mass_error=0.0, inertia_error=0.0, com_height_error=0.0)
     jobs = [(i, k, f * limit, args.seed + 1000 * i + k, faults)
             for i, f in enumerate(FRACTIONS) for k in range(n)]
     results = {}

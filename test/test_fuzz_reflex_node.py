@@ -329,3 +329,25 @@ def test_bad_parameters_are_refused_naming_them_and_the_old_value_is_kept(rig, d
     assert node.parameters.config is config
     assert len(rig.good_tick()) == 1
     rig.check_commands()
+
+
+@fuzz(40)
+@given(st.floats(0.0, 100.0), st.floats(0.0, 100.0), st.floats(0.001, 10.0))
+def test_a_parameter_set_with_one_bad_or_inconsistent_value_changes_nothing(
+        rig, clear, trigger, timeout):
+    """Atomically: a good value next to a bad one is not applied either."""
+    node = rig.reflex.classifier
+    old = {name: node.get_parameter(name).value
+           for name in ('detection.s_clear', 'detection.s_trigger', 'sensor_timeout')}
+    config = node.parameters.config
+    result = node.set_parameters_atomically([
+        Parameter('sensor_timeout', value=timeout),
+        Parameter('detection.s_clear', value=max(clear, trigger)),
+        Parameter('detection.s_trigger', value=min(clear, trigger))])
+    assert not result.successful  # s_clear must stay below s_trigger
+    assert 'detection.s_clear' in result.reason or 'detection.s_trigger' in result.reason, \
+        result.reason
+    for name, value in old.items():
+        assert node.get_parameter(name).value == value, name
+    assert node.parameters.config is config
+    assert len(rig.good_tick()) == 1
