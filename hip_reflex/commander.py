@@ -67,6 +67,10 @@ import numpy as np
 
 _NO_FEEDBACK = HeightGains(0.0, 0.0)
 
+#: Re-plans per push after a closed-loop hand-over (``|S| > reenter_s``); more
+#: would cycle between plan and LQR when no plan can do better.
+_MAX_REENTRIES = 2
+
 
 class Mode(str, enum.Enum):
     """Who commands the hip torque in a tick."""
@@ -269,6 +273,7 @@ class Commander:
         self._follower = None
         self._handed_over = False
         self._orbit = None  # (stamp, state) of a closed-loop hand-over: the orbit tail
+        self._reentries = 0
         self._reason = 'standing'
 
     @property
@@ -335,6 +340,7 @@ class Commander:
     def _plan(self, event: DisturbanceEvent):
         """Plan from an event: PRIMITIVE or UNRECOVERABLE."""
         controller = self._config.controller
+        self._reentries = 0
         if controller == 'lqr':
             self._reason = f'push (case {event.case}, S0 = {event.s0:.4g} m/s): LQR only'
             return
@@ -442,7 +448,9 @@ class Commander:
             self._plan(event)
 
         if (self._handed_over and self._mode is Mode.STANDING and event is None
+                and self._reentries < _MAX_REENTRIES
                 and abs(self._omega * state.x + state.x_dot) > cfg.closed_loop.reenter_s):
+            self._reentries += 1
             # Hysteresis of the closed-loop hand-over: far off the orbit again.
             self._start_follower(now, state.lipfm_state(), 'left the LQR region, re-plan')
 

@@ -541,10 +541,14 @@ class TrackingFollower(_Follower):
         if self._guarded or (abs(w * dev[0] + dev[1]) > cfg.retrack_s
                              or abs(dev[2]) > cfg.retrack_theta):
             # Far off the nominal (pitch guard, a push the detector did not
-            # flag, model error): a fresh nominal from here.
-            if not self._next_stage(now, state):
+            # flag, model error): a fresh full nominal from here (the same
+            # stage; best effort if no plan is within the limits).
+            try:
+                self.start(now, state, stage=self.stages)
+            except UnrecoverableDisturbance:
+                self.reason = 'tracking: no fresh nominal, LQR'
                 return None
-            self._guarded = False
+            self.replans += 1
             t = 0.0
             dev = (0.0, 0.0, 0.0, 0.0)
         t_ff = t + cfg.switch_advance

@@ -43,6 +43,7 @@ def test_closed_loop_reflex_recovers_every_paper_push(plant, name):
     assert result.recovered, f'{name}: not recovered in 3.5 s'
     assert result.events == 1
     assert 'PRIMITIVE' in result.modes and result.modes[-1] == 'STANDING'
+    assert result.mode_switches == 1  # one hand-over: no chattering between plan and LQR
     assert np.max(np.abs(result.tau)) <= IDENTIFIED.tau_max + 1e-9
 
 
