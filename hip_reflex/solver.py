@@ -204,6 +204,10 @@ def _stb_duration(s0, params):
         w -= step
         if abs(step) <= 1e-16 * w:
             break
+    if w >= 1.0:
+        # |S0| within rounding of Phi: the root u = 1 - w lies at T = infinity;
+        # the caller turns that into a duration_limit refusal.
+        return math.inf
     return -4.0 * math.log1p(-w) / params.omega
 
 

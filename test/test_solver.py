@@ -272,6 +272,17 @@ def test_duration_limit_near_phi_and_for_large_posture():
         solve_primitive([0.0, 0.5, 0.1, 0.1], PAPER, max_duration=0.3)
 
 
+@pytest.mark.parametrize('kind', ['STB', 'UTB', 'auto'])
+@pytest.mark.parametrize('sign', [1.0, -1.0])
+def test_s0_within_rounding_of_phi_is_refused_not_a_math_error(kind, sign):
+    # Found by the capture-map sweep: Newton on (1-u)^3 (1+u) = |S0|/Phi can
+    # land on u <= 0 when |S0|/Phi is one ulp below 1.
+    s0 = sign * math.nextafter(PAPER.phi, 0.0)
+    with pytest.raises(UnrecoverableDisturbance) as err:
+        solve_primitive([0.0, s0, 0.0, 0.0], PAPER, kind=kind)
+    assert err.value.reason in ('duration_limit', 'capture_limit')
+
+
 @pytest.mark.parametrize('state, name', [
     ([float('nan'), 0, 0, 0], 'x'), ([0, float('inf'), 0, 0], 'x_dot'),
     ([0, 0, 'a', 0], 'theta'), ([0, 0, 0, None], 'theta_dot'), ([0, 0, 0], '4 entries'),
