@@ -163,6 +163,8 @@ def sensitivity(draws, controllers=('closed_loop', 'lqr')):
     rows = []
     for label, key, size in SENSITIVITY:
         values = [size(r[controllers[0]][3][key]) for r in draws.values()]
+        if max(values) == min(values):
+            continue  # this fault was off
         cut = float(np.median(values))
         for c in controllers:
             small = [bool(r[c][0]) for r in draws.values() if size(r[c][3][key]) < cut]
