@@ -291,6 +291,10 @@ class BipedPlant:
         self._airborne_time = 0.0
         self._fallen = False
         self._prev_trunk_velocity = None
+        # Contact points are those of the last physics step until the next one:
+        # recompute them for the reset posture, or a reset after a fall would
+        # read the fallen robot's trunk/knee contacts and latch a fall at once.
+        self._p.performCollisionDetection(physicsClientId=self._client)
         self._obs = self._build_observation()
         # Contact points exist only after a physics step: do not count the
         # reset observation as airborne (its contact force reads zero).

@@ -305,3 +305,16 @@ def test_episodes_are_deterministic_and_reset_leaves_no_state():
         first = run(a)
         np.testing.assert_array_equal(run(a), first)
         np.testing.assert_array_equal(run(b), first)
+
+
+def test_reset_after_a_fall_is_standing_again(plant):
+    # A reset must not read the contacts of the last (fallen) step: found by
+    # the closed-loop runner, whose episodes after a fall started 'fallen'.
+    plant.reset(x_dot=0.3)
+    for _ in range(3000):
+        if plant.step(np.zeros(4)).truth.fallen:
+            break
+    assert plant.observe().truth.fallen, 'the robot should fall without hip torque'
+    obs = plant.reset()
+    assert not obs.truth.fallen
+    assert not plant.step(plant.standing_efforts).truth.fallen
