@@ -219,12 +219,6 @@ def run_episode(config: CommanderConfig, scenario: Scenario, *, duration=3.0, se
         perturbation = {'x': scenario.x, 'x_dot': scenario.x_dot, 'theta': scenario.theta,
                         'theta_dot': scenario.theta_dot}
         obs = plant.reset(**perturbation)
-        if obs.truth.fallen:
-            # BipedPlant.reset reads the contacts of the last simulated step, so a
-            # reset after a fall reports (and latches) a fall: one step at the
-            # reset posture refreshes the contacts, a second reset clears the latch.
-            plant.step(plant.standing_efforts)
-            obs = plant.reset(**perturbation)
         estimator = Estimator(model)
         detector = PushDetector(params, detector_config)
         commander = Commander(model, config, params)
