@@ -1,27 +1,39 @@
 """
 Reflex latency across processes, side by side with a bare rclpy echo (DESIGN.md 6).
 
-Three processes on this machine, one run:
+Four processes on this machine, one run:
 
-- this *driver* publishes ``/joint_states`` and ``/imu/data`` at 1 kHz (a
-  standing robot); every ``--push-every``-th sample shows a push: the trunk
-  pitch rate jumps by ``--push-rate`` rad/s (IMU ``angular_velocity.y``) and
-  the hips counter-rotate (joint velocities), for that one sample;
+- this *driver* publishes, like a ros2_control robot (``joint_state_broadcaster``
+  then ``imu_sensor_broadcaster`` in one controller-manager cycle), for every
+  sample ``/joint_states`` first and then ``/imu/data`` with the same stamp, at
+  1 kHz (a standing robot); every ``--push-every``-th sample shows a push in
+  BOTH messages: the trunk pitch rate jumps by ``--push-rate`` rad/s (IMU
+  ``angular_velocity.y``) and the hips counter-rotate (joint velocities);
 - ``reflex_node`` (the installed executable, or ``python -c`` on its entry
-  point) answers every sample with an effort command;
-- a bare *echo* node (JointState in, Float64MultiArray out with the joint
-  velocities, SingleThreadedExecutor, nothing else) answers every sample.
+  point) answers every sample with an effort command; its sensor path pairs
+  the joint sample with the IMU sample of the same stamp, so it can answer
+  only once the IMU is in;
+- a bare *echo* node gets exactly the same messages with the same QoS
+  (``qos_profile_sensor_data``) and does nothing but pair them by stamp and
+  republish ``[hip velocity, gyro y]`` (SingleThreadedExecutor, one node);
+- a *listener* process records the receive time of both answer streams
+  (``time.perf_counter_ns``: CLOCK_MONOTONIC, one clock for all processes),
+  so the driver's publishing never delays a receive time.
 
-Latency of a push = receive time of the first command that reacts to it minus
-the publish time of the push sample.  The echo reacts by copying the marked
-velocities; the reflex reacts by changing the hip effort (LQR on the jumped
-pitch rate, or the primitive once the detector fires) by more than
-``--threshold`` N m from the median standing command.  Medians and p99 over
-all pushes, and the ratio reflex/echo at the median (target <= 1.3).
+Latency of a push = receive time of the answer to the push sample minus the
+publish time of its ``/joint_states`` message (the first message that shows
+it).  The echo's answer carries the pushed hip velocity.  The reflex's
+answer is the command whose hip effort differs from the median (standing)
+command by more than half of the change the LQR law gives for the push
+(computed here with the pure code: 0.92 N m for 0.1 rad/s), so a reaction
+cannot be missed or faked by the threshold.  Samples without an answer
+(dropped by a best-effort subscription or a late process) are counted as
+``*_lost``, not timed.  Medians and p99 over all answered pushes, and the
+ratio reflex/echo at the median (target <= 1.3).
 
 Usage::
 
-    python benchmarks/bench_latency.py [--seconds 20] [--push-every 10] [--json out.json]
+    python benchmarks/bench_latency.py [--seconds 20] [--push-every 4] [--json out.json]
 
 ``--mode lqr`` (default) runs the reflex with ``enabled: false`` and the
 detector off (triggers out of reach), so every push sample is answered by the
@@ -47,20 +59,35 @@ REPO = Path(__file__).resolve().parents[1]
 JOINTS = ('left_hip', 'left_knee', 'right_hip', 'right_knee')
 
 ECHO_SOURCE = r"""
-import sys
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
 
 rclpy.init()
 node = rclpy.create_node('bare_echo')
 pub = node.create_publisher(Float64MultiArray, '/echo/commands',
                             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
-node.create_subscription(JointState, '/joint_states',
-                         lambda m: pub.publish(Float64MultiArray(data=list(m.velocity))),
-                         qos_profile_sensor_data)
+last = {'joints': (None, 0.0), 'imu': (None, 0.0)}  # stream -> (stamp, value)
+
+
+def answer(stream, other, stamp, value):
+    # Pair by stamp like the reflex: answer once both messages of a stamp are in.
+    last[stream] = (stamp, value)
+    if last[other][0] == stamp:
+        hip, gyro = (value, last[other][1]) if stream == 'joints' else (last[other][1], value)
+        pub.publish(Float64MultiArray(data=[hip, gyro]))
+
+
+node.create_subscription(
+    JointState, '/joint_states',
+    lambda m: answer('joints', 'imu', (m.header.stamp.sec, m.header.stamp.nanosec),
+                     m.velocity[0]), qos_profile_sensor_data)
+node.create_subscription(
+    Imu, '/imu/data',
+    lambda m: answer('imu', 'joints', (m.header.stamp.sec, m.header.stamp.nanosec),
+                     m.angular_velocity.y), qos_profile_sensor_data)
 executor = SingleThreadedExecutor()
 executor.add_node(node)
 try:
@@ -68,6 +95,43 @@ try:
 except (KeyboardInterrupt, ExternalShutdownException):
     pass
 """
+
+LISTENER_SOURCE = r"""
+import array, json, sys, time
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
+
+rclpy.init()
+node = rclpy.create_node('latency_listener')
+reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+got = {k: (array.array('q'), array.array('d')) for k in ('reflex', 'echo')}
+
+
+def record(key):
+    times, values = got[key]
+    def callback(msg):
+        times.append(time.perf_counter_ns())
+        values.append(msg.data[0])
+    return callback
+
+
+node.create_subscription(Float64MultiArray, '/effort_controller/commands', record('reflex'),
+                         reliable)
+node.create_subscription(Float64MultiArray, '/echo/commands', record('echo'), reliable)
+executor = SingleThreadedExecutor()
+executor.add_node(node)
+try:
+    executor.spin()
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass
+with open(sys.argv[1], 'w') as out:
+    json.dump({k: [list(t), list(v)] for k, (t, v) in got.items()}, out)
+"""
+
+#: Distinct push sizes (fractions of --push-rate added): each answer names its push.
+LEVELS = 8
 
 
 def cpu_model():
@@ -119,123 +183,166 @@ def _percentile(values, q):
     return ordered[k]
 
 
-def run(seconds: float, push_every: int, push_rate: float, threshold: float, mode: str):
+def push_rate_of(k: int, push_rate: float) -> float:
+    """Return the pitch-rate jump [rad/s] of push ``k`` (one of LEVELS sizes)."""
+    return push_rate * (1.0 + (k % LEVELS) / LEVELS)
+
+
+def expected_hip_effort(rate: float) -> float:
+    """
+    Return the left-hip effort [N m] the reflex commands for a push sample.
+
+    The pure path of ``reflex_node`` in ``--mode lqr`` (defaults): estimator on
+    the driver's joint and IMU sample, saturated LQR, virtual-leg efforts.
+    """
+    from hip_reflex.estimator import Estimator, ImuSample, JointSample
+    from hip_reflex.leg_kinematics import standing_pose
+    from hip_reflex.nodes.commands import efforts_for
+    from hip_reflex.nodes.lqr_node import lqr_config_from, LQR_SPECS, saturated_torque
+    config = lqr_config_from({spec.name: spec.default for spec in LQR_SPECS})
+    model = config.shared.model
+    q_hip, q_knee = standing_pose(model)
+    est = Estimator(model)
+    est.update_joints(JointSample(1.0, model.joint_names, (q_hip, q_knee, q_hip, q_knee),
+                                  (-rate, 0.0, -rate, 0.0)))
+    est.update_imu(ImuSample(1.0, (0.0, 0.0, 0.0, 1.0), (0.0, rate, 0.0)))
+    tau = saturated_torque(config.gain, est.state, config.shared.lipfm.tau_max)
+    return efforts_for(model, tau, est.state, config.shared.height_gains)[0]
+
+
+def match_answers(pushes, times, values, expected, tolerance, window_ns=50_000_000):
+    """
+    Return the latency [ms] of each push that got its answer.
+
+    ``pushes``: (publish time [ns], push index); ``times``/``values``: the
+    answer stream in receive order; ``expected(k)``: the answer value of push
+    ``k``.  The answer of push ``k`` is the first value within ``tolerance`` of
+    ``expected(k)`` received in ``[t_k, t_k + window_ns)`` (LEVELS distinct
+    sizes: a push of the same size is LEVELS pushes away).
+    """
+    out, j = [], 0
+    for t_push, k in pushes:
+        while j < len(times) and times[j] < t_push:
+            j += 1
+        want = expected(k)
+        m = j
+        while m < len(times) and times[m] < t_push + window_ns:
+            if abs(values[m] - want) <= tolerance:
+                out.append((times[m] - t_push) * 1e-6)
+                break
+            m += 1
+    return out
+
+
+def _stop(procs):
+    for proc in procs:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGINT)
+    for proc in procs:
+        try:
+            proc.wait(5.0)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(2.0)
+
+
+def run(seconds: float, push_every: int, push_rate: float, mode: str):
     """Run the driver; return the result dict."""
     import rclpy
     from hip_reflex.leg_kinematics import standing_pose
     from hip_reflex.robot_model import RobotModel
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Imu, JointState
-    from std_msgs.msg import Float64MultiArray
     q_hip, q_knee = standing_pose(RobotModel())
+    levels = [expected_hip_effort(push_rate_of(k, push_rate)) for k in range(LEVELS)]
+    standing = expected_hip_effort(0.0)
+    answers = levels + [standing]
+    spacing = min(abs(a - b) for i, a in enumerate(answers) for b in answers[i + 1:])  # [N m]
     tmp = Path(tempfile.mkdtemp(prefix='bench_latency_'))
     params = tmp / 'params.yaml'
     params.write_text(_params_yaml(mode))
+    received_file = tmp / 'received.json'
     env = dict(os.environ)
     env['PYTHONPATH'] = os.pathsep.join(p for p in (env.get('PYTHONPATH', ''), str(REPO)) if p)
-    procs = []
-    logs = [open(tmp / 'reflex.log', 'wb'), open(tmp / 'echo.log', 'wb')]
-    procs.append(subprocess.Popen(_reflex_argv(params), stdout=logs[0],
-                                  stderr=subprocess.STDOUT, start_new_session=True, env=env))
-    procs.append(subprocess.Popen([sys.executable, '-c', ECHO_SOURCE], stdout=logs[1],
-                                  stderr=subprocess.STDOUT, start_new_session=True, env=env))
+    names = ('reflex', 'echo', 'listener')
+    argvs = (_reflex_argv(params), [sys.executable, '-c', ECHO_SOURCE],
+             [sys.executable, '-c', LISTENER_SOURCE, str(received_file)])
+    logs = [open(tmp / f'{name}.log', 'wb') for name in names]
+    procs = [subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT,
+                              start_new_session=True, env=env)
+             for argv, log in zip(argvs, logs)]
     rclpy.init()
     node = rclpy.create_node('latency_driver')
+    # Like a ros2_control broadcaster: reliable publishers (the subscriptions are best effort).
     reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
     joint_pub = node.create_publisher(JointState, '/joint_states', reliable)
     imu_pub = node.create_publisher(Imu, '/imu/data', reliable)
-    received = {'reflex': [], 'echo': []}  # (t_ns, hip effort or marker)
-    node.create_subscription(
-        Float64MultiArray, '/effort_controller/commands',
-        lambda m: received['reflex'].append((time.perf_counter_ns(), m.data[0])), reliable)
-    node.create_subscription(
-        Float64MultiArray, '/echo/commands',
-        lambda m: received['echo'].append((time.perf_counter_ns(), m.data[0])), reliable)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
     joint = JointState(name=list(JOINTS), position=[q_hip, q_knee, q_hip, q_knee],
                        velocity=[0.0] * 4, effort=[0.0] * 4)
     imu = Imu()
     imu.orientation.w = 1.0
     imu.linear_acceleration.z = 9.81
-    pushes = []  # publish time [ns] of each push sample
+    pushes = []  # (publish time of the push's /joint_states [ns], push index)
+    n = int(seconds * 1000)
     try:
         deadline = time.monotonic() + 30.0
         while not (node.count_subscribers('/joint_states') >= 2
+                   and node.count_subscribers('/imu/data') >= 2
                    and node.count_publishers('/effort_controller/commands') >= 1
-                   and node.count_publishers('/echo/commands') >= 1):
-            if time.monotonic() > deadline:
-                raise RuntimeError(f'reflex_node / echo did not come up (logs in {tmp})')
-            executor.spin_once(timeout_sec=0.05)
+                   and node.count_subscribers('/effort_controller/commands') >= 1
+                   and node.count_publishers('/echo/commands') >= 1
+                   and node.count_subscribers('/echo/commands') >= 1):
+            if time.monotonic() > deadline or any(p.poll() is not None for p in procs):
+                raise RuntimeError(f'reflex_node / echo / listener did not come up '
+                                   f'(logs in {tmp})')
+            time.sleep(0.05)
+        time.sleep(1.0)  # let the matching settle both ways
         period_ns = 1_000_000
         start = time.perf_counter_ns()
         stamp0 = node.get_clock().now().nanoseconds
-        n = int(seconds * 1000)
         warmup = 500
         gap = push_every if mode == 'lqr' else max(push_every, 500)
         for i in range(n):
             due = start + i * period_ns
-            while True:
-                now = time.perf_counter_ns()
-                if now >= due:
-                    break
-                executor.spin_once(timeout_sec=max(0.0, (due - now) * 1e-9 - 1e-4))
+            wait = due - time.perf_counter_ns()
+            if wait > 0:
+                time.sleep(wait * 1e-9)
             is_push = i >= warmup and (i - warmup) % gap == 0
-            rate = push_rate if is_push else 0.0
+            k = len(pushes)
+            rate = push_rate_of(k, push_rate) if is_push else 0.0
             ns = stamp0 + i * period_ns
             joint.header.stamp.sec, joint.header.stamp.nanosec = divmod(ns, 1_000_000_000)
             imu.header.stamp = joint.header.stamp
             joint.velocity = [-rate, 0.0, -rate, 0.0]
             imu.angular_velocity.y = rate
-            imu_pub.publish(imu)
             t_pub = time.perf_counter_ns()
             joint_pub.publish(joint)
+            imu_pub.publish(imu)
             if is_push:
-                pushes.append(t_pub)
-        end = time.perf_counter_ns() + 200_000_000
-        while time.perf_counter_ns() < end:
-            executor.spin_once(timeout_sec=0.01)
+                pushes.append((t_pub, k))
+        time.sleep(0.5)  # the last answers
     finally:
-        executor.remove_node(node)
         node.destroy_node()
         rclpy.try_shutdown()
-        for proc in procs:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGINT)
-        for proc in procs:
-            try:
-                proc.wait(5.0)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait(2.0)
+        _stop(procs)
         for log in logs:
             log.close()
-
-    def latencies(stream, reacted):
-        out, j = [], 0
-        for k, t_push in enumerate(pushes):
-            limit = pushes[k + 1] if k + 1 < len(pushes) else math.inf
-            while j < len(stream) and stream[j][0] < t_push:
-                j += 1
-            m = j
-            while m < len(stream) and stream[m][0] < limit:
-                if reacted(stream[m][1]):
-                    out.append((stream[m][0] - t_push) * 1e-6)
-                    break
-                m += 1
-        return out
-
-    baseline = statistics.median(v for _, v in received['reflex']) if received['reflex'] \
-        else 0.0
-    reflex = latencies(received['reflex'], lambda v: abs(v - baseline) > threshold)
-    echo = latencies(received['echo'], lambda v: abs(v + push_rate) < 1e-9)
+    try:
+        received = json.loads(received_file.read_text())
+    except (OSError, ValueError) as exc:
+        raise RuntimeError(f'the listener wrote no record (logs in {tmp}): {exc}') from exc
+    reflex = match_answers(pushes, *received['reflex'], lambda k: levels[k % LEVELS],
+                           spacing / 4.0)
+    echo = match_answers(pushes, *received['echo'],
+                         lambda k: -push_rate_of(k, push_rate), 1e-12)
     result = {
         'title': 'Reflex latency across processes vs a bare rclpy echo',
         'command': 'python benchmarks/bench_latency.py ' + ' '.join(sys.argv[1:]),
         'cpu': cpu_model(), 'cores': os.cpu_count(), 'mode': mode,
         'rate_hz': 1000, 'samples': n, 'pushes': len(pushes),
+        'reflex_answers': len(received['reflex'][0]), 'echo_answers': len(received['echo'][0]),
         'reflex_reacted': len(reflex), 'echo_reacted': len(echo),
+        'reflex_lost': len(pushes) - len(reflex), 'echo_lost': len(pushes) - len(echo),
         'reflex_median_ms': statistics.median(reflex) if reflex else math.nan,
         'reflex_p99_ms': _percentile(reflex, 99),
         'echo_median_ms': statistics.median(echo) if echo else math.nan,
@@ -243,6 +350,8 @@ def run(seconds: float, push_every: int, push_rate: float, threshold: float, mod
         'load_average_1min': os.getloadavg()[0],
     }
     result['ratio_median'] = result['reflex_median_ms'] / result['echo_median_ms'] \
+        if echo and reflex else math.nan
+    result['ratio_p99'] = result['reflex_p99_ms'] / result['echo_p99_ms'] \
         if echo and reflex else math.nan
     result['target_ratio'] = 1.3
     return result
@@ -252,18 +361,16 @@ def main(argv=None) -> int:
     """Parse the arguments, run, print (and write JSON)."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--seconds', type=float, default=20.0, help='length of the run [s]')
-    parser.add_argument('--push-every', type=int, default=10, help='samples between pushes')
+    parser.add_argument('--push-every', type=int, default=4, help='samples between pushes')
     parser.add_argument('--push-rate', type=float, default=0.1,
                         help='pitch-rate jump of a push sample [rad/s]')
-    parser.add_argument('--threshold', type=float, default=0.05,
-                        help='hip effort change that counts as the reflex reacting [N m]')
     parser.add_argument('--mode', choices=('lqr', 'primitive'), default='lqr')
     parser.add_argument('--json', type=Path, help='write the result here')
     args = parser.parse_args(argv)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     if args.seconds <= 0 or args.push_every < 2:
         parser.error('--seconds must be > 0 and --push-every >= 2')
-    result = run(args.seconds, args.push_every, args.push_rate, args.threshold, args.mode)
+    result = run(args.seconds, args.push_every, args.push_rate, args.mode)
     for key, value in result.items():
         print(f'{key}: {value:.4g}' if isinstance(value, float) else f'{key}: {value}')
     if args.json:

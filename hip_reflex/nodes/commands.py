@@ -94,6 +94,7 @@ class CommandOutput:
 
     def __init__(self, node, diagnostics):
         self._publisher = node.create_publisher(Float64MultiArray, COMMAND_TOPIC, COMMAND_QOS)
+        self._msg = Float64MultiArray()  # reused: publish() serialises it at once
         self._diagnostics = diagnostics
         self.sent = 0
         self.last: List[float] = []
@@ -109,7 +110,8 @@ class CommandOutput:
             self._diagnostics.count('guard_nonfinite', nonfinite)
         if clamped:
             self._diagnostics.count('guard_clamped', clamped)
-        self._publisher.publish(Float64MultiArray(data=safe))
+        self._msg.data = safe
+        self._publisher.publish(self._msg)
         self.sent += 1
         self.last = safe
         return safe

@@ -5,7 +5,7 @@ Messages to and from the ROS-free dataclasses.
 ``sensor_msgs/Imu`` -> :class:`hip_reflex.estimator.ImuSample` (the
 estimator validates the content and counts rejections), stamps to and from
 ``builtin_interfaces/Time``, and the estimate to the labelled ``~/state``
-array.  A conversion only copies; it raises ``ValueError``/``TypeError`` on a
+array.  A conversion only copies (or wraps); it raises ``ValueError``/``TypeError`` on a
 message it cannot read at all (the callbacks count and drop those).
 """
 
@@ -41,10 +41,15 @@ def duration_to_msg(seconds: float):
 
 
 def joint_sample_from_msg(msg) -> JointSample:
-    """Copy a ``sensor_msgs/JointState`` into a :class:`JointSample`."""
-    return JointSample(stamp=stamp_to_seconds(msg.header.stamp), names=tuple(msg.name),
-                       position=tuple(msg.position), velocity=tuple(msg.velocity),
-                       effort=tuple(msg.effort))
+    """
+    Wrap a ``sensor_msgs/JointState`` as a :class:`JointSample`.
+
+    The sample refers to the message's sequences (no copies in the control
+    path): rclpy hands each callback a message of its own, and the estimator
+    copies what it keeps.
+    """
+    return JointSample(stamp=stamp_to_seconds(msg.header.stamp), names=msg.name,
+                       position=msg.position, velocity=msg.velocity, effort=msg.effort)
 
 
 def imu_sample_from_msg(msg) -> ImuSample:

@@ -18,7 +18,9 @@ composed ``reflex_node`` has exactly one, each standalone node has its own.
   candidate becomes a tick if its stamp is at least ``0.9 / control_rate``
   after the last tick's (the rate bound) and the latest IMU is fresh.
   The tick callback then runs the whole control path (sensor message in,
-  effort command out) in this one callback.
+  effort command out) in this one callback.  The second message of a stamp
+  is taken straight from its subscription queue when it is already there
+  (:meth:`SensorInput._take_queued`): one executor pass per tick, not two.
 * A watchdog timer on the *steady* clock (so it fires even when a simulated
   ``/clock`` stops) at ``control_rate``, but no faster than five checks per
   ``sensor_timeout`` (each check costs a pass of the executor, which the
@@ -46,6 +48,8 @@ from hip_reflex.estimator import EstimatedState
 from hip_reflex.nodes import conversions
 from hip_reflex.stamp_reference import StampReference
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.exceptions import InvalidHandle
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
 
@@ -112,10 +116,15 @@ class SensorInput:
         self._imu_reference = StampReference()
         self.stale = False
         self.ticks = 0
+        # No default QoS-event handlers: a best-effort volatile subscription cannot be
+        # QoS-incompatible with a publisher, and each handler is one more waitable that
+        # every pass of the executor builds into its wait set.
         self._joint_sub = node.create_subscription(
-            JointState, '/joint_states', self._on_joint_state, qos_profile_sensor_data)
+            JointState, '/joint_states', self._on_joint_state, qos_profile_sensor_data,
+            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         self._imu_sub = node.create_subscription(
-            Imu, '/imu/data', self._on_imu, qos_profile_sensor_data)
+            Imu, '/imu/data', self._on_imu, qos_profile_sensor_data,
+            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         self._watchdog = None
         self.restart_watchdog()
 
@@ -146,6 +155,47 @@ class SensorInput:
 
     # ------------------------------------------------------------------ callbacks
     def _on_imu(self, msg: Imu) -> None:
+        """Executor callback of ``/imu/data`` (see :meth:`_take_queued`)."""
+        self._handle_imu(msg)
+        if self._waiting_stamp is None:
+            # IMU first (the bridge): its joint sample is usually queued already.
+            self._take_queued(self._joint_sub, self._handle_joint_state)
+        if self._waiting_stamp is not None:
+            self._take_queued(self._imu_sub, self._handle_imu)
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        """Executor callback of ``/joint_states`` (see :meth:`_take_queued`)."""
+        self._handle_joint_state(msg)
+        if self._waiting_stamp is not None:
+            # Joints first (ros2_control): the IMU sample of this stamp is usually in.
+            self._take_queued(self._imu_sub, self._handle_imu)
+
+    def _take_queued(self, subscription, handle, limit: int = 5) -> None:
+        """
+        Take messages already queued on ``subscription`` and handle them now.
+
+        The tick of one stamp needs both sensor messages.  Going back to the
+        executor for the second one costs a full pass of rclpy's
+        SingleThreadedExecutor (the wait set of all four nodes, ~0.15 ms here,
+        and a second pass for its guard condition), so the second message is
+        taken here if it has arrived, in arrival order, exactly as the
+        executor would hand it over.  Stops when the tick no longer waits, the
+        queue is empty, or after ``limit`` messages (the queue depth).
+        """
+        for _ in range(limit):
+            try:
+                with subscription.handle:
+                    taken = subscription.handle.take_message(subscription.msg_type,
+                                                             subscription.raw)
+            except InvalidHandle:  # destroyed at shutdown
+                return
+            if taken is None:
+                return
+            handle(taken[0])
+            if self._waiting_stamp is None or handle == self._handle_joint_state:
+                return
+
+    def _handle_imu(self, msg: Imu) -> None:
         try:
             sample = conversions.imu_sample_from_msg(msg)
         except (ValueError, TypeError, AttributeError, IndexError) as exc:
@@ -169,7 +219,7 @@ class SensorInput:
             self._waiting_stamp = None  # the IMU sample of the waiting joint tick is in
             self._fire(waiting)
 
-    def _on_joint_state(self, msg: JointState) -> None:
+    def _handle_joint_state(self, msg: JointState) -> None:
         arrival = time.monotonic()
         try:
             sample = conversions.joint_sample_from_msg(msg)
