@@ -19,6 +19,13 @@
     tau_max: 20.0             # [N m] total hip torque (each hip: tau_max / 2)
     knee_torque_limit: 50.0   # [N m] per knee
     gravity: 9.81             # [m/s^2]
+    # The controller's LIPFM (detector, planner, LQR design): by default the
+    # effective model identified on the simulated SEA biped (docs/control.md,
+    # control_defaults.IDENTIFIED); put your robot's identified values here.
+    lipfm:
+      mass: 22.0397           # [kg] (nominal robot: 21.8)
+      com_height: 0.40993     # [m] z0, omega = sqrt(g / z0)
+      inertia: 1.6119         # [kg m^2] J
     # Knee height hold: F_z = M (g + k_p (z0 - z) - k_d z_dot).
     height_hold:
       stiffness: 400.0        # [1/s^2]
@@ -49,12 +56,29 @@ disturbance_classifier:
 
 primitive_generator:
   ros__parameters:
-    enabled: true              # false: LQR alone (pushes still detected and reported)
+    # closed_loop (default) | tracking | replan | open_loop | pratt | lqr; takes
+    # effect between pushes.
+    controller: closed_loop
+    enabled: true              # false: LQR alone, the same as controller: lqr
+    torque_headroom: 0.85      # [-] kappa: primitives planned with kappa tau_max
+    theta_max: 1.25            # [rad] planner pitch limit (0.0: not checked)
+    mu: 0.8                    # [-] planner friction limit (0.0: not checked)
+    closed_loop:               # the closed-loop follower (hip_reflex.replanner)
+      handover_s: 0.02         # [m/s] hand-over box |S|
+      handover_theta: 0.02     # [rad] hand-over box |theta|
+      handover_theta_dot: 0.1  # [rad/s] hand-over box |theta_dot|
+      reenter_s: 0.1           # [m/s] re-plan after a hand-over beyond this |S|
+      switch_advance: 0.004    # [s] effective actuator (SEA) delay
+      stage_duration: 0.38     # [s] target duration of a residual stage
+      max_stages: 4            # primitives per push, then the LQR
+      pitch_guard: 1.3         # [rad] brake fully beyond this (0.0: off)
+      orbit_tail: true         # LQR on the deviation from the stable orbit after
     best_effort_duration: 0.5  # [s] longest single bang for an unrecoverable push
     unrecoverable_exit_s: 0.01  # [m/s] best effort ends once |S| is below
 
 lqr_fallback:
   ros__parameters:
-    # Q = diag(q) for [x, x_dot, theta, theta_dot], R = r (paper Eq. 39).
-    q: [400.0, 10.0, 20.0, 2.0]
-    r: 0.05
+    # Q = diag(q) for [x, x_dot, theta, theta_dot], R = r (paper Eq. 39): the
+    # tuned weights (control_defaults.TUNED_Q, TUNED_R; docs/control.md).
+    q: [68.93, 33.58, 915.8, 67.98]
+    r: 1.0

@@ -64,7 +64,7 @@ class Episode:
     """What one episode recorded."""
 
     name: str
-    primitive_enabled: bool
+    controller: str  # primitive_generator's controller parameter
     reset_stamp: float = math.nan  # [s] sim time of the pushed state
     truth: List[tuple] = field(default_factory=list)  # (t, x_rel_foot, x_dot, theta, rate, z)
     commands: List[list] = field(default_factory=list)
@@ -86,7 +86,9 @@ class Episode:
 
     def row(self) -> str:
         """Return a table row."""
-        controller = 'primitive+LQR' if self.primitive_enabled else 'LQR alone'
+        controller = {'lqr': 'LQR alone', 'open_loop': 'open-loop primitive + LQR',
+                      'closed_loop': 'closed-loop reflex (default)'}.get(
+                          self.controller, self.controller)
         d = self.disturbances[0] if self.disturbances else {}
         case = int(d.get('case [1-8]', 0))
         outcome = 'recovered' if self.recovered else ('FELL' if self.fell else 'not settled')
@@ -100,7 +102,12 @@ TABLE_HEADER = ('| scenario | controller | case | S0 [m/s] | outcome | recovery 
                 'peak abs(theta) [rad] | wall [s] |\n|---|---|---|---|---|---|---|---|')
 
 
-def evaluate(episode: Episode, omega: float, fall_pitch: float = 1.3) -> None:
+#: |theta| [rad] counted as a fall: the simulated biped falls at 1.4 rad, and the
+#: closed-loop pitch guard and the tuned LQR both hold the UTB trunk at about 1.30 rad.
+FALL_PITCH = 1.35
+
+
+def evaluate(episode: Episode, omega: float, fall_pitch: float = FALL_PITCH) -> None:
     """Fill ``fell`` and ``recovery_time`` from the ground truth (DESIGN.md 6)."""
     s_tol, theta_tol, rate_tol = RECOVERED
     last_bad = None
@@ -143,11 +150,11 @@ def set_remote(node, spin_until, target, values):
     node.destroy_client(client)
 
 
-def run_episode(name: str, primitive_enabled: bool, duration: float = 3.0,
+def run_episode(name: str, controller: str = 'closed_loop', duration: float = 3.0,
                 wall_limit: float = 40.0, settle: float = 0.1, use_sim_time: bool = False,
                 **reflex_overrides) -> Episode:
     """Run one scenario through the graph; return the record (rclpy must be initialised)."""
-    episode = Episode(name, primitive_enabled)
+    episode = Episode(name, controller)
     started = time.monotonic()
     log = tempfile.TemporaryFile(mode='w+')
     # lockstep_timeout: a step without a command only if the reflex is silent for 0.5 s
@@ -158,7 +165,7 @@ def run_episode(name: str, primitive_enabled: bool, duration: float = 3.0,
     # The sensor timeout is on the wall clock; a lockstep simulation has no real-time
     # meaning, and on a loaded shared machine a 0.5 s pause happens: a STALE safe
     # command would then change the closed loop.  5 s only catches a dead bridge.
-    overrides = {'use_sim_time': use_sim_time, 'enabled': primitive_enabled,
+    overrides = {'use_sim_time': use_sim_time, 'controller': controller,
                  'sensor_timeout': 5.0}
     overrides.update(reflex_overrides)
     reflex = ReflexNode(parameter_overrides=[Parameter(k, value=v)
@@ -239,7 +246,7 @@ def run_episode(name: str, primitive_enabled: bool, duration: float = 3.0,
             if not episode.truth:
                 return False
             last = episode.truth[-1]
-            return last[0] - episode.reset_stamp >= duration or abs(last[3]) > 1.35
+            return last[0] - episode.reset_stamp >= duration or abs(last[3]) > FALL_PITCH
         spin_until(done, wall_limit)
         ticks, reflex.tick_log = reflex.tick_log, None  # stop logging ticks ...
         episode.sent = reflex.generator.command.sent + reflex.lqr.command.sent - sent_before
@@ -251,7 +258,8 @@ def run_episode(name: str, primitive_enabled: bool, duration: float = 3.0,
         # x relative to the foot: the foot stays where the reset put it (no slip at
         # mu = 0.8); the pushed state has CoM - foot = initial_x.
         episode.truth = [r for r in episode.truth if r[0] - episode.reset_stamp <= duration]
-        fall = next((i for i, r in enumerate(episode.truth) if abs(r[3]) > 1.35), None)
+        fall = next((i for i, r in enumerate(episode.truth) if abs(r[3]) > FALL_PITCH),
+                    None)
         if fall is not None:  # the episode ended there; drop what came while draining
             episode.truth = episode.truth[:fall + 1]
         foot_x = episode.truth[0][1] - SCENARIOS[name].get('initial_x', 0.0)

@@ -2,13 +2,13 @@
 End to end: a small push (S0 <= 0.15 Phi) must be recovered, on sim time.
 
 The reflex runs with ``use_sim_time`` on the bridge's ``/clock``; with the
-primitive + LQR the robot must stand again (DESIGN.md 6 criterion on the
+default closed-loop reflex the robot must stand again (DESIGN.md 6 criterion on the
 ground truth) and the reflex must have done what it is specified to do.
 """
 
 import pytest
 import rclpy
-from test_e2e_checks import check_reflex
+from test_e2e_checks import check_closed_loop
 from test_e2e_harness import run_episode, TABLE_HEADER
 
 pytestmark = [pytest.mark.ros, pytest.mark.sim]
@@ -23,10 +23,10 @@ def ros():
 
 
 def test_small_push_is_recovered_on_sim_time(capsys):
-    episode = run_episode('small', primitive_enabled=True, duration=3.0, use_sim_time=True)
+    episode = run_episode('small', duration=3.0, use_sim_time=True)
     with capsys.disabled():
         print(f'\n{TABLE_HEADER}\n{episode.row()}')
-    check_reflex(episode)
+    check_closed_loop(episode)
     s0 = episode.disturbances[0]['S0 [m/s]']
     assert 0.0 < s0 <= 0.15 * episode.config.shared.lipfm.phi
     assert episode.recovered, episode.row()

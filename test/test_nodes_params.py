@@ -87,7 +87,8 @@ def test_nodes_started_with_the_yaml_get_its_values(tmp_path):
 @pytest.mark.parametrize('old, new, name', [
     ('tau_max: 20.0', 'tau_max: -1.0', 'tau_max'),
     ('s_clear: 0.01', 's_clear: 0.5', 'detection.s_clear'),
-    ('r: 0.05', 'r: 0.0', 'r'),
+    ('r: 1.0', 'r: 0.0', 'r'),
+    ('controller: closed_loop', 'controller: fastest', 'controller'),
     ('com_height: 0.4', 'com_height: 0.6', 'com_height'),
 ])
 def test_a_bad_yaml_value_is_refused_at_start_up(tmp_path, old, new, name):

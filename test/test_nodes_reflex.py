@@ -39,9 +39,19 @@ def ros():
     rclpy.shutdown()
 
 
+#: These tests check the open-loop primitive and the LQR against closed forms of the
+#: nominal robot: pin the paper's open-loop controller (full torque, no planner
+#: limits), the nominal LIPFM and the LQR weights they were written for (the defaults
+#: are the closed-loop reflex on the identified model with the tuned weights,
+#: covered by test_e2e_paper).
+NOMINAL_OPEN_LOOP = {'controller': 'open_loop', 'torque_headroom': 1.0, 'theta_max': 0.0,
+                     'mu': 0.0, 'lipfm.mass': 21.8, 'lipfm.com_height': 0.4,
+                     'lipfm.inertia': 1.6, 'q': [400.0, 10.0, 20.0, 2.0], 'r': 0.05}
+
+
 def make(**overrides):
     """Return (reflex, harness) with test overrides (long sensor timeout by default)."""
-    values = {'control_rate': RATE, 'sensor_timeout': 5.0}
+    values = {'control_rate': RATE, 'sensor_timeout': 5.0, **NOMINAL_OPEN_LOOP}
     values.update(overrides)
     reflex = ReflexNode(parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
     harness = Harness(reflex.parameters.config.model, reflex.nodes(),
@@ -195,6 +205,8 @@ def test_stb_push_planned_and_commanded_in_the_same_tick_then_lqr(rig):
         t = stamp - t0
         if t < t_stb:
             expected = mean_torque((t_stb / 4, 3 * t_stb / 4, t_stb), 1, 20.0, t, t + DT)
+            if t + DT > t_stb:  # the primitive ends in this tick: the rest is the LQR's
+                expected += (t + DT - t_stb) / DT * tau_lqr
         else:
             handover = handover or k
             expected = tau_lqr

@@ -50,8 +50,12 @@ def ros():
 
 @pytest.fixture
 def standalone(ros):
+    # The plan is checked against the open-loop primitive at full torque (the
+    # default controller is the closed-loop reflex, covered by test_e2e_paper).
+    extra = {'primitive_generator': ('-p', 'controller:=open_loop',
+                                     '-p', 'torque_headroom:=1.0')}
     procs = [subprocess.Popen(command_line(name, '-p', f'control_rate:={RATE}', '-p',
-                                           'sensor_timeout:=5.0'),
+                                           'sensor_timeout:=5.0', *extra.get(name, ())),
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
              for name in ('disturbance_classifier', 'primitive_generator', 'lqr_fallback')]
     from hip_reflex.robot_model import RobotModel

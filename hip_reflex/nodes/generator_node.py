@@ -1,54 +1,105 @@
 """
-``primitive_generator``: plans the hip-torque primitive and streams it.
+``primitive_generator``: the push reflex, through ``hip_reflex.commander.Commander``.
 
-On a disturbance (in-process from the classifier in ``reflex_node``; when
-standalone, on ``/disturbance_classifier/disturbance`` as it arrives) it
-solves T, a, b from the frozen
-initial state (``hip_reflex.solver.solve_primitive``, kind ``'auto'``),
-publishes the plan on ``~/plan`` and ``~/active`` = true, and while the
-primitive runs it sends, in every tick, the effort command: hips
-``-tau(t)/2`` each, knees from the virtual-leg height hold.  At ``T`` it stops
-commanding and publishes ``~/active`` = false; the LQR commands from that
-tick on.  A new push during a primitive is planned from its own frozen
-state and replaces the running primitive.
+The node holds a :class:`~hip_reflex.commander.Commander` (the single-commander
+state machine of the no-ROS runner ``hip_reflex.evaluation``) and ticks it on
+every sensor tick with the tick's estimate and, when the classifier reported a
+push (in-process in ``reflex_node``; standalone, ``/disturbance_classifier/
+disturbance`` as it arrives), the push.  It commands the tick (hips
+``-tau/2`` each, knees from the virtual-leg height hold) exactly when the
+Commander's mode is ``PRIMITIVE`` or ``UNRECOVERABLE``; otherwise the LQR
+commands.  The ``controller`` parameter (:data:`hip_reflex.replanner.CONTROLLERS`):
 
-Each tick commands the mean primitive torque over ``[t, t + 1/control_rate)``
-(``hip_reflex.commander.primitive_average``), so the commanded impulse is the
-plan's whatever the phase of the ticks.
+``closed_loop`` (default), ``tracking``, ``replan``
+    The closed-loop follower runs every tick from the tick's estimate
+    (tracking with residual stages and pitch guard; ``replan``: re-planning)
+    until its state-based hand-over (``closed_loop.handover_*``); then the
+    LQR commands, on the deviation from the stable orbit (the orbit tail,
+    :meth:`PrimitiveGenerator.lqr_reference`); ``|S| > closed_loop.reenter_s``
+    re-plans (at most twice per push, the Commander's rule).
+``open_loop``
+    The paper: the primitive planned from the frozen state at the push
+    (budget ``torque_headroom tau_max``, limits ``theta_max``, ``mu``), played
+    as the mean torque over each tick, hand-over at ``T``.
+``pratt``
+    Pratt's single bang (Eq. 9), open loop, then the LQR.
+``lqr``
+    No primitive: the LQR alone (pushes are still detected and reported).
+    ``enabled: false`` is the same whatever ``controller`` says.
 
-Unrecoverable push (``UnrecoverableDisturbance``: ``|S0| >= Phi`` or no
-admissible primitive): best effort, the saturated single bang
-``tau = sgn(S) tau_max`` towards capture from the current S (the rule of
-``hip_reflex.commander``), until ``|S| < unrecoverable_exit_s`` or for at
-most ``best_effort_duration``; an ERROR diagnostic 'step required' while it
-runs (WARN 'the last push required a step' after it); the node keeps
-running.
+``controller`` and the other settings may be changed at any time; a change
+takes effect between pushes (the new Commander is built when the running one
+is back to STANDING), never in the middle of a primitive.
+
+On every new primitive (the push's, a residual stage, a re-plan) the plan is
+published on ``~/plan`` and ``~/active`` = true; ``~/active`` = false when the
+generator stops commanding.
+
+Unrecoverable push (``|S0| >= Phi`` or no admissible primitive): the
+Commander's best effort, the saturated single bang ``tau = sgn(S) tau_max``
+towards capture from the current S, until ``|S| < unrecoverable_exit_s`` or
+for at most ``best_effort_duration``; an ERROR diagnostic 'step required'
+while it runs (WARN 'the last push required a step' after it).
 """
 
 from dataclasses import dataclass
-import math
 import time
-from typing import Optional
+from typing import Optional, Tuple
 
-from hip_reflex.commander import primitive_average
-from hip_reflex.errors import UnrecoverableDisturbance
+from hip_reflex.commander import Commander, CommanderConfig, Mode
+from hip_reflex.control_defaults import lqr_gain, TUNED_Q, TUNED_R
+from hip_reflex.detector import DisturbanceEvent
 from hip_reflex.nodes import diagnostics as diag
 from hip_reflex.nodes.commands import CommandOutput, efforts_for
 from hip_reflex.nodes.conversions import duration_to_msg, make_estimator, stamp_to_msg
-from hip_reflex.nodes.params import ParamSpec, ValidatedParameters
+from hip_reflex.nodes.params import ParameterRejected, ParamSpec, ValidatedParameters
 from hip_reflex.nodes.report import DisturbanceReport
 from hip_reflex.nodes.sensor_input import SensorInput
 from hip_reflex.nodes.shared import shared_config_from, SHARED_SPECS, SharedConfig
-from hip_reflex.solver import solve_primitive
+from hip_reflex.replanner import ClosedLoopConfig, CONTROLLERS, orbit_reference
 from hip_reflex.virtual_leg import joint_efforts
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+#: Controllers with a closed-loop follower (state-based hand-over, orbit tail).
+CLOSED_LOOP = ('closed_loop', 'tracking', 'replan')
+_COMMANDING = (Mode.PRIMITIVE, Mode.UNRECOVERABLE)
+_DEFAULT_CLOSED = ClosedLoopConfig()
+
 GENERATOR_SPECS = SHARED_SPECS + (
+    ParamSpec('controller', 'closed_loop', 'Who follows a push: ' + ', '.join(CONTROLLERS)
+              + ' (closed_loop: the closed-loop reflex; open_loop: the paper primitive; '
+              'pratt: single bang; lqr: no primitive); takes effect between pushes', '-'),
     ParamSpec('enabled', True, 'Plan and stream primitives; false: the LQR alone commands '
-              '(pushes are still detected and reported), for comparisons', '-'),
+              '(pushes are still detected and reported), the same as controller lqr', '-'),
+    ParamSpec('torque_headroom', 0.85, 'Fraction kappa of tau_max the primitives are '
+              'planned with (the rest is feedback headroom)', '-', 0.05, 1.0),
+    ParamSpec('theta_max', 1.25, 'Trunk pitch limit of the planner; 0: not checked',
+              'rad', 0.0, 3.14),
+    ParamSpec('mu', 0.8, 'Friction coefficient checked by the planner; 0: not checked',
+              '-', 0.0, 10.0),
+    ParamSpec('closed_loop.handover_s', _DEFAULT_CLOSED.handover_s, 'Hand-over box: |S| '
+              'below which the follower hands over to the LQR', 'm/s', 1.0e-4, 1.0),
+    ParamSpec('closed_loop.handover_theta', _DEFAULT_CLOSED.handover_theta, 'Hand-over '
+              'box: |theta|', 'rad', 1.0e-4, 1.0),
+    ParamSpec('closed_loop.handover_theta_dot', _DEFAULT_CLOSED.handover_theta_dot,
+              'Hand-over box: |theta_dot|', 'rad/s', 1.0e-4, 10.0),
+    ParamSpec('closed_loop.reenter_s', _DEFAULT_CLOSED.reenter_s, 'After a hand-over, |S| '
+              'beyond which the follower re-plans (> closed_loop.handover_s)', 'm/s',
+              1.0e-4, 10.0),
+    ParamSpec('closed_loop.switch_advance', _DEFAULT_CLOSED.switch_advance, 'Switching '
+              'times advanced by this: the effective actuator (SEA) delay', 's', 0.0, 0.1),
+    ParamSpec('closed_loop.stage_duration', _DEFAULT_CLOSED.stage_duration, 'Target '
+              'duration of a residual stage', 's', 0.01, 5.0),
+    ParamSpec('closed_loop.max_stages', _DEFAULT_CLOSED.max_stages, 'Primitives per push '
+              '(the first plus residual stages), then the LQR', '-', 1, 100),
+    ParamSpec('closed_loop.pitch_guard', _DEFAULT_CLOSED.pitch_guard, 'Brake fully when '
+              'the trunk would stop beyond this pitch; 0: off', 'rad', 0.0, 3.14),
+    ParamSpec('closed_loop.orbit_tail', _DEFAULT_CLOSED.orbit_tail, 'After a hand-over the '
+              'LQR acts on the deviation from the stable orbit (composed reflex_node only)',
+              '-'),
     ParamSpec('best_effort_duration', 0.5, 'Longest saturated single bang '
               'tau = sgn(S) tau_max sent for an unrecoverable push', 's', 0.0, 5.0),
     ParamSpec('unrecoverable_exit_s', 0.01, '|S| below which the best effort hands over '
@@ -61,47 +112,94 @@ LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 
 @dataclass(frozen=True)
 class GeneratorConfig:
-    """Frozen configuration of the generator."""
-
-    shared: SharedConfig
-    enabled: bool
-    best_effort_duration: float  # [s]
-    unrecoverable_exit_s: float  # [m/s]
-
-
-def generator_config_from(values) -> GeneratorConfig:
-    """Build the :class:`GeneratorConfig` from parameter values."""
-    return GeneratorConfig(shared=shared_config_from(values), enabled=bool(values['enabled']),
-                           best_effort_duration=float(values['best_effort_duration']),
-                           unrecoverable_exit_s=float(values['unrecoverable_exit_s']))
-
-
-@dataclass(frozen=True)
-class ActivePlan:
     """
-    A running primitive (or best-effort bang).
+    Frozen configuration of the generator.
 
     Attributes
     ----------
-    start : float
-        Stamp at which t = 0 [s].
-    primitive : object or None
-        ``hip_reflex.primitives.Primitive``; None for the best effort.
-    sign : int
-        Bang sign of the best effort.
-    duration : float
-        How long it commands [s].
+    shared : SharedConfig
+    controller : str
+        Effective controller (``'lqr'`` when ``enabled`` is false).
+    enabled : bool
+    best_effort_duration : float
+        [s]
+    commander : CommanderConfig
+        Everything but the LQR gain, which comes from the LQR node (composed)
+        or is the tuned gain on ``shared.lipfm`` (standalone).
 
     """
 
-    start: float
-    primitive: object
-    sign: int
-    duration: float
+    shared: SharedConfig
+    controller: str
+    enabled: bool
+    best_effort_duration: float  # [s]
+    commander: CommanderConfig
 
-    def covers(self, stamp: float) -> bool:
-        """Return whether ``stamp`` lies in ``[start, start + duration)``."""
-        return 0.0 <= stamp - self.start < self.duration
+    @property
+    def unrecoverable_exit_s(self) -> float:
+        """Return ``|S|`` [m/s] below which the best effort ends."""
+        return self.commander.unrecoverable_exit_s
+
+    @property
+    def plan_params(self):
+        """Return the LIPFM the primitives are planned with (``tau_max`` times the headroom)."""
+        lipfm = self.shared.lipfm
+        return type(lipfm)(mass=lipfm.mass, com_height=lipfm.com_height, inertia=lipfm.inertia,
+                           tau_max=lipfm.tau_max * self.commander.torque_headroom,
+                           gravity=lipfm.gravity)
+
+
+def generator_config_from(values) -> GeneratorConfig:
+    """Build the :class:`GeneratorConfig`; raise ParameterRejected naming the parameter."""
+    shared = shared_config_from(values)
+    controller = values['controller']
+    if controller not in CONTROLLERS:
+        raise ParameterRejected(f'controller must be one of {list(CONTROLLERS)}, '
+                                f'got {controller!r}')
+    enabled = bool(values['enabled'])
+    if values['closed_loop.reenter_s'] <= values['closed_loop.handover_s']:
+        raise ParameterRejected(
+            f'closed_loop.reenter_s ({values["closed_loop.reenter_s"]}) must be > '
+            f'closed_loop.handover_s ({values["closed_loop.handover_s"]})')
+    try:
+        closed = ClosedLoopConfig(
+            handover_s=float(values['closed_loop.handover_s']),
+            handover_theta=float(values['closed_loop.handover_theta']),
+            handover_theta_dot=float(values['closed_loop.handover_theta_dot']),
+            reenter_s=float(values['closed_loop.reenter_s']),
+            switch_advance=float(values['closed_loop.switch_advance']),
+            stage_duration=float(values['closed_loop.stage_duration']),
+            max_stages=int(values['closed_loop.max_stages']),
+            pitch_guard=float(values['closed_loop.pitch_guard']),
+            orbit_tail=bool(values['closed_loop.orbit_tail']))
+        commander = CommanderConfig(
+            lqr_gain=lqr_gain(shared.lipfm, TUNED_Q, TUNED_R),
+            control_period=1.0 / shared.tick.control_rate,
+            sensor_timeout=shared.tick.sensor_timeout,
+            torque_headroom=float(values['torque_headroom']),
+            theta_max=float(values['theta_max']) or None, mu=float(values['mu']) or None,
+            unrecoverable_exit_s=float(values['unrecoverable_exit_s']),
+            height_gains=shared.height_gains,
+            controller=controller if enabled else 'lqr', closed_loop=closed)
+    except ValueError as exc:
+        raise ParameterRejected(f'closed_loop / commander settings: {exc}') from exc
+    return GeneratorConfig(shared=shared, controller=commander.controller, enabled=enabled,
+                           best_effort_duration=float(values['best_effort_duration']),
+                           commander=commander)
+
+
+def event_from_report(report: DisturbanceReport) -> DisturbanceEvent:
+    """
+    Return the Commander's :class:`DisturbanceEvent` for a classifier report.
+
+    Adapter: the report carries what ``Commander`` reads (stamp, frozen LIPFM
+    state, S0, case, recoverable); the full estimate and Table 1 result are not
+    on the wire, so ``state`` and ``classification`` are None.
+    """
+    return DisturbanceEvent(stamp=report.stamp, state=None, initial=report.state,
+                            s0=report.s0, case=report.case, kind=report.kind,
+                            sign=report.sign, recoverable=report.recoverable,
+                            margin=report.margin, trigger='report', classification=None)
 
 
 class PrimitiveGenerator(Node):
@@ -113,12 +211,16 @@ class PrimitiveGenerator(Node):
     standalone : bool
         True: subscribe the sensors and the disturbance topic itself; False:
         driven by ``reflex_node`` through :meth:`step`.
+    lqr_gain : callable, optional
+        ``lqr_gain() -> K`` of the LQR node (composed mode: the follower's
+        feedback and the Commander's tail use the LQR node's K); default: the
+        tuned gain on the node's LIPFM.
     **kwargs
         Passed to ``rclpy.node.Node``.
 
     """
 
-    def __init__(self, standalone: bool = True, **kwargs):
+    def __init__(self, standalone: bool = True, lqr_gain=None, **kwargs):
         super().__init__('primitive_generator', **kwargs)
         self.diagnostics = diag.DiagnosticsReporter(self)
         self.parameters = ValidatedParameters(self, GENERATOR_SPECS, generator_config_from,
@@ -126,7 +228,14 @@ class PrimitiveGenerator(Node):
         self.command = CommandOutput(self, self.diagnostics)
         self._plan_pub = self.create_publisher(JointTrajectory, '~/plan', LATCHED_QOS)
         self._active_pub = self.create_publisher(Bool, '~/active', LATCHED_QOS)
-        self.plan: Optional[ActivePlan] = None
+        self._lqr_gain = lqr_gain
+        self._commander = None
+        self._commander_key = None
+        self._commanding = False
+        self._unrecoverable_since = None  # [s]
+        self._orbit = None  # (stamp, state) of the last closed-loop hand-over
+        self._last_primitive = None
+        self._pending_report = None
         self._publish_active(False)
         self.diagnostics.set_level(diag.OK, 'standing: no primitive')
         self.sensor_input = None
@@ -144,19 +253,63 @@ class PrimitiveGenerator(Node):
         """Return the current frozen configuration."""
         return self.parameters.config
 
+    @property
+    def mode(self) -> Mode:
+        """Return the Commander's mode of the last tick."""
+        return Mode.STANDING if self._commander is None else self._commander.mode
+
+    def link_lqr_gain(self, lqr_gain) -> None:
+        """Use ``lqr_gain() -> K`` (the LQR node's gain) from the next Commander on."""
+        self._lqr_gain = lqr_gain
+
     def _on_config(self, config: GeneratorConfig) -> None:
         if self.sensor_input is not None:
             self.sensor_input.set_estimator(make_estimator(config.shared.model))
             self.sensor_input.restart_watchdog()
 
-    # ------------------------------------------------------------------ control path
+    # ------------------------------------------------------------------ Commander
+    def _commander_for_tick(self) -> Commander:
+        """Return the Commander; rebuild it (between pushes only) if the settings changed."""
+        config = self.config
+        gain = tuple(self._lqr_gain()) if self._lqr_gain is not None \
+            else config.commander.lqr_gain
+        changed = self._commander_key is None or config is not self._commander_key[0] \
+            or gain != self._commander_key[1]
+        if self._commander is None or (changed and self._commander.mode not in _COMMANDING):
+            cfg = CommanderConfig(**{**config.commander.__dict__, 'lqr_gain': gain})
+            self._commander = Commander(config.shared.model, cfg, config.shared.lipfm)
+            self._commander_key = (config, gain)
+            self._orbit = None
+        return self._commander
+
     def is_active(self, stamp: float) -> bool:
-        """Return whether a primitive (or best effort) commands the tick at ``stamp``."""
-        return self.plan is not None and self.plan.covers(stamp)
+        """Return whether the generator commands the tick at ``stamp`` (after :meth:`step`)."""
+        return self._commanding
+
+    def lqr_reference(self, stamp: float) -> Optional[Tuple[float, float]]:
+        """
+        Return the orbit-tail reference ``(x_ref [m], x_dot_ref [m/s])`` at ``stamp``, or None.
+
+        After a closed-loop hand-over (``closed_loop.orbit_tail``) the
+        Commander's LQR acts on ``s - s_ref(t)`` with ``s_ref`` the stable-orbit
+        part of the hand-over state decaying like ``e^{-omega t}``
+        (``hip_reflex.replanner.orbit_reference``); the same bookkeeping as
+        ``Commander`` (ends after ``omega t > 30``, on a new primitive, STALE).
+        """
+        if self._orbit is None or self._commanding:
+            return None
+        handed_stamp, handed = self._orbit
+        omega = self.config.shared.lipfm.omega
+        elapsed = stamp - handed_stamp
+        if elapsed * omega > 30.0:
+            self._orbit = None
+            return None
+        ref = orbit_reference(handed, omega, max(elapsed, 0.0))
+        return ref[0], ref[1]
 
     def step(self, tick, report: Optional[DisturbanceReport] = None) -> bool:
         """
-        Plan on a new disturbance; command if a primitive covers this tick.
+        Tick the Commander (with the push, if any); command if it is in a primitive mode.
 
         Returns
         -------
@@ -164,37 +317,69 @@ class PrimitiveGenerator(Node):
             True if this node sent the tick's effort command.
 
         """
-        if report is not None and self.config.enabled:
-            self._plan(report)
-        plan = self.plan
-        if plan is None:
-            return False
-        if not plan.covers(tick.stamp):
-            self._finish()
-            return False
-        elapsed = tick.stamp - plan.start  # [s]
-        if plan.primitive is not None:
-            # Mean torque over the tick [t, t + dt): the commanded impulse equals the
-            # plan's whatever the tick phase (zero after T in the last tick).
-            period = 1.0 / self.config.shared.tick.control_rate
-            tau = primitive_average(plan.primitive, elapsed, elapsed + period)
+        if report is None:
+            report, self._pending_report = self._pending_report, None
+        commander = self._commander_for_tick()
+        before = commander.mode
+        event = None
+        started = time.perf_counter()
+        if report is not None and self.config.controller != 'lqr':
+            event = event_from_report(report)
+        cmd = commander.tick(tick.stamp, tick.estimate, event)
+        if event is not None:
+            self._report_plan(report, cmd, (time.perf_counter() - started) * 1e6)
+        est = tick.estimate
+        if cmd.mode is Mode.UNRECOVERABLE:
+            if self._unrecoverable_since is None or event is not None:
+                self._unrecoverable_since = tick.stamp
+            if tick.stamp - self._unrecoverable_since >= self.config.best_effort_duration:
+                commander.reset()  # best effort over: the LQR from here
+                cmd = None
         else:
-            est = tick.estimate
-            s_now = self.config.shared.lipfm.omega * est.x + est.x_dot  # [m/s]
-            if abs(s_now) < self.config.unrecoverable_exit_s:  # captured: LQR from here
+            self._unrecoverable_since = None
+        if cmd is None or cmd.mode not in _COMMANDING:
+            if (before is Mode.PRIMITIVE and cmd is not None and cmd.mode is Mode.STANDING
+                    and self.config.controller in CLOSED_LOOP
+                    and self.config.commander.closed_loop.orbit_tail):
+                self._orbit = (tick.stamp, (est.x, est.x_dot, est.theta, est.theta_dot))
+            elif cmd is None or cmd.mode is not Mode.STANDING:
+                self._orbit = None
+            if self._commanding:
                 self._finish()
-                return False
-            tau = math.copysign(self.config.shared.lipfm.tau_max, s_now)
-        self.command.publish(self._efforts(tick, tau), self.config.shared.model)
+            return False
+        self._orbit = None
+        self._publish_new_plan(cmd, est)
+        self.command.publish(self._efforts(tick, cmd.tau), self.config.shared.model)
         return True
+
+    def _publish_new_plan(self, cmd, est) -> None:
+        """Publish ``~/plan`` if the command follows a new primitive; ``~/active`` = true."""
+        primitive = cmd.primitive
+        start = cmd.primitive_start if cmd.primitive_start is not None else cmd.stamp
+        key = None if primitive is None else (start, primitive.kind, primitive.sign,
+                                              round(primitive.T, 9), round(primitive.a, 9),
+                                              round(primitive.b, 9))
+        if key is not None and key != self._last_primitive:
+            # A new plan (push, residual stage, re-track, re-plan): published once.
+            self._last_primitive = key
+            self._plan_pub.publish(self._trajectory(
+                start, est.theta, est.x, [0.0] + [float(t) for t in primitive.switch_times()],
+                primitive))
+        if not self._commanding:
+            self._commanding = True
+            self._publish_active(True)
 
     def finish_tick(self) -> None:
         """Work after the command is out (nothing yet: plans are published when made)."""
 
     def cancel(self, why: str) -> None:
         """Drop the running primitive (used when the sensors go stale)."""
-        if self.plan is not None:
+        if self._commander is not None and (self._commanding
+                                            or self._commander.mode in _COMMANDING):
             self.get_logger().warning(f'primitive cancelled: {why}')
+            self._commander.reset()
+        self._orbit = None
+        if self._commanding:
             self._finish()
 
     def on_stale(self, silent: float) -> None:
@@ -203,43 +388,41 @@ class PrimitiveGenerator(Node):
         self.diagnostics.update(sensor_silence_s=silent)
         self.diagnostics.set_level(diag.STALE, 'sensors stale: primitive cancelled')
 
-    # ------------------------------------------------------------------ planning
-    def _plan(self, report: DisturbanceReport) -> None:
-        config = self.config.shared
-        started = time.perf_counter()
-        try:
-            primitive = solve_primitive(report.state, config.lipfm, kind='auto')
-        except UnrecoverableDisturbance as exc:
-            solve_us = (time.perf_counter() - started) * 1e6
-            sign = 1 if report.s0 >= 0.0 else -1
-            self.plan = ActivePlan(report.stamp, None, sign,
-                                   self.config.best_effort_duration)
+    # ------------------------------------------------------------------ diagnostics
+    def _report_plan(self, report: DisturbanceReport, cmd, solve_us: float) -> None:
+        """Diagnostics of a push the Commander just planned (or found unrecoverable)."""
+        if cmd.mode is Mode.UNRECOVERABLE:
+            duration = self.config.best_effort_duration
             self.diagnostics.update(last_s0=report.s0, case=report.case, kind='BEST_EFFORT',
-                                    T=self.config.best_effort_duration, a=1.0, b=1.0,
-                                    solve_time_us=solve_us, margin=report.margin,
-                                    reason=getattr(exc, 'reason', 'unrecoverable'))
+                                    T=duration, a=1.0, b=1.0, solve_time_us=solve_us,
+                                    margin=report.margin, reason=cmd.reason)
             self.diagnostics.count('unrecoverable_pushes')
-            self.diagnostics.set_level(diag.ERROR, f'step required: {exc}')
-            self.get_logger().error(f'unrecoverable push, step required: {exc}')
-            self._publish_plan_best_effort(report, sign)
-            self._publish_active(True)
+            self.diagnostics.set_level(diag.ERROR, f'step required: {cmd.reason}')
+            self.get_logger().error(f'unrecoverable push, step required: {cmd.reason}')
+            sign = 1 if report.s0 >= 0.0 else -1
+            tau = sign * self.config.shared.lipfm.tau_max
+            self._plan_pub.publish(self._trajectory(report.stamp, report.state.theta,
+                                                    report.state.x, [0.0, duration],
+                                                    None, [tau, 0.0]))
+            self._last_primitive = None
             return
-        solve_us = (time.perf_counter() - started) * 1e6
-        self.plan = ActivePlan(report.stamp, primitive, primitive.sign, float(primitive.T))
+        primitive = cmd.primitive
+        if primitive is None:
+            return
         self.diagnostics.update(last_s0=report.s0, case=report.case, kind=primitive.kind,
                                 T=primitive.T, a=primitive.a, b=primitive.b,
                                 solve_time_us=solve_us, margin=report.margin, reason='')
         self.diagnostics.count('primitives_planned')
-        if report.margin < config.margin_warn:
-            self.diagnostics.set_level(diag.WARN, f'{primitive.kind} running, small margin '
+        what = f'{self.config.controller}: {primitive.kind}'
+        if report.margin < self.config.shared.margin_warn:
+            self.diagnostics.set_level(diag.WARN, f'{what} running, small margin '
                                        f'{report.margin:.3f}')
         else:
-            self.diagnostics.set_level(diag.OK, f'{primitive.kind} running')
-        self._publish_plan(report, primitive)
-        self._publish_active(True)
+            self.diagnostics.set_level(diag.OK, f'{what} running')
 
     def _finish(self) -> None:
-        self.plan = None
+        self._commanding = False
+        self._last_primitive = None
         self._publish_active(False)
         if self.diagnostics.level == diag.ERROR:
             # The best effort is over: keep it visible, but the robot is under the LQR.
@@ -256,26 +439,19 @@ class PrimitiveGenerator(Node):
     def _publish_active(self, active: bool) -> None:
         self._active_pub.publish(Bool(data=bool(active)))
 
-    def _publish_plan(self, report: DisturbanceReport, primitive) -> None:
-        times = [0.0] + [float(t) for t in primitive.switch_times()]
-        torques = [float(primitive.torque(t)) for t in times]
-        self._plan_pub.publish(self._trajectory(report, times, torques))
-
-    def _publish_plan_best_effort(self, report: DisturbanceReport, sign: int) -> None:
-        tau = sign * self.config.shared.lipfm.tau_max
-        times = [0.0, self.config.best_effort_duration]
-        self._plan_pub.publish(self._trajectory(report, times, [tau, 0.0]))
-
-    def _trajectory(self, report: DisturbanceReport, times, torques) -> JointTrajectory:
+    def _trajectory(self, stamp: float, theta: float, x: float, times, primitive,
+                    torques=None) -> JointTrajectory:
         """Hip and knee efforts from each switching time on (knee: see _planned_efforts)."""
         config = self.config.shared
         model = config.model
+        if torques is None:
+            torques = [float(primitive.torque(t)) for t in times]
         msg = JointTrajectory()
-        msg.header.stamp = stamp_to_msg(report.stamp)
+        msg.header.stamp = stamp_to_msg(stamp)
         msg.joint_names = list(model.joint_names)
         for t, tau in zip(times, torques):
             point = JointTrajectoryPoint()
-            point.effort = list(_planned_efforts(model, report, config, tau))
+            point.effort = list(_planned_efforts(model, theta, x, config, tau))
             point.time_from_start = duration_to_msg(t)
             msg.points.append(point)
         return msg
@@ -294,11 +470,24 @@ class PrimitiveGenerator(Node):
             self.get_logger().warning(f'dropped a malformed disturbance: {exc}',
                                       throttle_duration_sec=5.0)
             return
-        if self.config.enabled:
-            self._plan(report)
+        state = None if self.sensor_input is None else self.sensor_input.estimator.state
+        if state is None or self.config.controller == 'lqr':
+            self._pending_report = report  # planned in the next tick
+            return
+        # Plan at once from the report's frozen state (published now, commanded from
+        # the next tick on): the Commander ticks at the report's stamp on the last estimate.
+        commander = self._commander_for_tick()
+        started = time.perf_counter()
+        cmd = commander.tick(max(report.stamp, state.stamp), state, event_from_report(report))
+        self._report_plan(report, cmd, (time.perf_counter() - started) * 1e6)
+        if cmd.mode in _COMMANDING:
+            self._orbit = None
+            if cmd.mode is Mode.UNRECOVERABLE:
+                self._unrecoverable_since = report.stamp
+            self._publish_new_plan(cmd, state)
 
 
-def _planned_efforts(model, report, config, tau: float):
+def _planned_efforts(model, theta: float, x: float, config, tau: float):
     """
     Planned joint efforts for hip torque ``tau``.
 
@@ -308,9 +497,9 @@ def _planned_efforts(model, report, config, tau: float):
     at z0 (what the hold aims for).
     """
     from hip_reflex.leg_kinematics import standing_pose
-    q_hip, q_knee = standing_pose(model, pitch=report.state.theta)
-    return joint_efforts(model, tau, report.state.theta, q_hip, q_knee, report.state.x,
-                         model.com_height, 0.0, gains=config.height_gains)
+    q_hip, q_knee = standing_pose(model, pitch=theta)
+    return joint_efforts(model, tau, theta, q_hip, q_knee, x, model.com_height, 0.0,
+                         gains=config.height_gains)
 
 
 def main(args=None):

@@ -9,13 +9,25 @@ with ``s = [x, x_dot, theta, theta_dot]`` (the law of
 either changes; a Q/R that gives no stabilising gain is refused).  Knees: the
 same virtual-leg height hold as the generator.
 
+Defaults: the tuned weights (``hip_reflex.control_defaults.TUNED_Q``,
+``TUNED_R``) on the shared ``lipfm.*`` model (by default the identified one),
+i.e. ``control_defaults.tuned_gain()``.
+
+Orbit tail (composed mode): after a closed-loop hand-over the generator's
+Commander acts on the deviation from the stable orbit
+(``hip_reflex.replanner.orbit_reference``); ``reflex_node`` gives the LQR the
+generator's ``lqr_reference(stamp)`` in-process, and the LQR applies
+``tau = clip(-K (s - s_ref(t)))`` while it returns a reference (the
+Commander's STANDING law).  Standalone there is no such link: the plain LQR.
+
 Single commander: in each tick the LQR commands only if no primitive covers
 the tick.  In ``reflex_node`` it asks the generator in-process
 (``primitive_active(stamp)``), so exactly one command goes out per tick by
 construction.  Standalone it yields while the generator's ``~/active`` is true
 or the tick's stamp lies inside the last ``~/plan``'s window
-``[header.stamp, header.stamp + T)``; those arrive over DDS, so a tick can
-race a fresh plan (see docs/nodes.md).
+``[header.stamp, header.stamp + T)`` (until ``~/active`` turns false: a
+closed-loop follower hands over on the state, possibly before T); those
+arrive over DDS, so a tick can race a fresh plan (see docs/nodes.md).
 
 STALE: the safe command (``hip_reflex.nodes.safe_command``: hips 0, knees the
 gravity feed-forward on the last good estimate) every watchdog period, until
@@ -23,8 +35,10 @@ the sensors return.
 """
 
 from dataclasses import dataclass
+import math
 from typing import Callable, Optional, Tuple
 
+from hip_reflex.control_defaults import TUNED_Q, TUNED_R
 from hip_reflex.lqr import design_lqr
 from hip_reflex.nodes import diagnostics as diag
 from hip_reflex.nodes.commands import CommandOutput, efforts_for
@@ -40,10 +54,12 @@ from std_msgs.msg import Bool
 from trajectory_msgs.msg import JointTrajectory
 
 LQR_SPECS = SHARED_SPECS + (
-    ParamSpec('q', [400.0, 10.0, 20.0, 2.0], 'Diagonal of the LQR state weight Q for '
-              '[x, x_dot, theta, theta_dot] (units 1/m^2, s^2/m^2, 1/rad^2, s^2/rad^2)',
+    ParamSpec('q', [float(v) for v in TUNED_Q], 'Diagonal of the LQR state weight Q for '
+              '[x, x_dot, theta, theta_dot] (units 1/m^2, s^2/m^2, 1/rad^2, s^2/rad^2); '
+              'default: the tuned weights (docs/control.md)',
               'mixed, see description', 0.0, 1.0e9, length=4),
-    ParamSpec('r', 0.05, 'LQR input weight R on the hip torque', '1/(N m)^2', 1.0e-9, 1.0e9),
+    ParamSpec('r', float(TUNED_R), 'LQR input weight R on the hip torque (default: tuned)',
+              '1/(N m)^2', 1.0e-9, 1.0e9),
 )
 
 
@@ -99,6 +115,21 @@ def saturated_torque(gain, estimate, tau_max: float) -> float:
     return tau_max if tau > tau_max else (-tau_max if tau < -tau_max else tau)
 
 
+def orbit_tail_torque(gain, estimate, reference, tau_max: float) -> float:
+    """
+    Return the orbit-tail torque ``clip(-K (s - s_ref))`` [N m].
+
+    ``s_ref = (x_ref, x_dot_ref, 0, 0)`` (``hip_reflex.replanner.orbit_reference``):
+    the law of ``hip_reflex.commander.Commander`` after a closed-loop hand-over.
+    """
+    x_ref, x_dot_ref = reference
+    tau = -(gain[0] * (estimate.x - x_ref) + gain[1] * (estimate.x_dot - x_dot_ref)
+            + gain[2] * estimate.theta + gain[3] * estimate.theta_dot)
+    if not math.isfinite(tau):
+        return 0.0
+    return tau_max if tau > tau_max else (-tau_max if tau < -tau_max else tau)
+
+
 class LqrFallback(Node):
     """
     The LQR fallback node.
@@ -110,18 +141,25 @@ class LqrFallback(Node):
         ``~/plan`` itself; False: driven by ``reflex_node`` through :meth:`step`.
     primitive_active : callable, optional
         In-process arbiter ``primitive_active(stamp) -> bool`` (composed mode).
+    reference : callable, optional
+        In-process ``reference(stamp) -> (x_ref, x_dot_ref) or None``: the
+        stable-orbit reference of the tail after a closed-loop hand-over
+        (composed mode; None: the plain LQR).
     **kwargs
         Passed to ``rclpy.node.Node``.
 
     """
 
     def __init__(self, standalone: bool = True,
-                 primitive_active: Optional[Callable[[float], bool]] = None, **kwargs):
+                 primitive_active: Optional[Callable[[float], bool]] = None,
+                 reference: Optional[Callable[[float], Optional[Tuple[float, float]]]] = None,
+                 **kwargs):
         super().__init__('lqr_fallback', **kwargs)
         self.diagnostics = diag.DiagnosticsReporter(self)
         self.parameters = ValidatedParameters(self, LQR_SPECS, lqr_config_from, self._on_config)
         self.command = CommandOutput(self, self.diagnostics)
         self._primitive_active = primitive_active or self._remote_primitive_active
+        self._reference = reference
         self._remote_active = False
         self._remote_window = None  # (start, end) [s] of the last ~/plan
         self.stale = False
@@ -164,7 +202,11 @@ class LqrFallback(Node):
             return False
         config = self.config
         model = config.shared.model
-        tau = saturated_torque(config.gain, est, config.shared.lipfm.tau_max)
+        ref = None if self._reference is None else self._reference(tick.stamp)
+        if ref is None:
+            tau = saturated_torque(config.gain, est, config.shared.lipfm.tau_max)
+        else:
+            tau = orbit_tail_torque(config.gain, est, ref, config.shared.lipfm.tau_max)
         self.command.publish(efforts_for(model, tau, est, config.shared.height_gains), model)
         return True
 
@@ -200,6 +242,9 @@ class LqrFallback(Node):
 
     def _on_active(self, msg: Bool) -> None:
         self._remote_active = bool(msg.data)
+        if not self._remote_active:
+            # The generator stopped commanding (a closed-loop hand-over may come before T).
+            self._remote_window = None
 
     def _on_plan(self, msg: JointTrajectory) -> None:
         try:

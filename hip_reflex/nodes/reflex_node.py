@@ -47,7 +47,8 @@ class ReflexNode(Node):
         self.classifier = DisturbanceClassifier(standalone=False, **kwargs)
         self.generator = PrimitiveGenerator(standalone=False, **kwargs)
         self.lqr = LqrFallback(standalone=False, primitive_active=self.generator.is_active,
-                               **kwargs)
+                               reference=self.generator.lqr_reference, **kwargs)
+        self.generator.link_lqr_gain(lambda: self.lqr.config.gain)
         self.commands_per_tick_violations = 0
         #: Set to a list (or deque) to record ``(stamp, commander, efforts)`` per tick,
         #: commander ``'primitive'`` or ``'lqr'`` (for tests and tools; None: off).

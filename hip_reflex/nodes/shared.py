@@ -1,14 +1,23 @@
 """
 Parameters and derived objects every reflex node shares.
 
-The robot model (``ROBOT_SPECS``), the knee height-hold gains, the capture
-margin below which the diagnostics warn, and the tick settings are declared
-by every node; ``config/reflex.yaml`` sets them once under ``/**``.
+The robot model (``ROBOT_SPECS``), the controller's LIPFM model
+(``lipfm.*``), the knee height-hold gains, the capture margin below which the
+diagnostics warn, and the tick settings are declared by every node;
+``config/reflex.yaml`` sets them once under ``/**``.
+
+The LIPFM model of the controller (detector, planner, LQR design) is NOT the
+nominal ``RobotModel.lipfm_params()`` but, by default, the effective model
+identified on the simulated SEA biped (``hip_reflex.control_defaults.IDENTIFIED``,
+docs/control.md): ``lipfm.mass``, ``lipfm.com_height`` and ``lipfm.inertia``
+are parameters so that a user puts their own robot's identified values in
+YAML; ``tau_max`` and ``gravity`` come from the robot model.
 """
 
 from dataclasses import dataclass
 from typing import Any, Mapping, Tuple
 
+from hip_reflex.control_defaults import IDENTIFIED
 from hip_reflex.lipfm import LipfmParams
 from hip_reflex.nodes.params import (
     ParameterRejected, ParamSpec, robot_model_from, ROBOT_SPECS, tick_config_from, TICK_SPECS,
@@ -16,7 +25,17 @@ from hip_reflex.nodes.params import (
 from hip_reflex.robot_model import RobotModel
 from hip_reflex.virtual_leg import HeightGains
 
-SHARED_SPECS: Tuple[ParamSpec, ...] = ROBOT_SPECS + (
+#: The controller's LIPFM model (defaults: identified on the simulated SEA biped).
+LIPFM_SPECS: Tuple[ParamSpec, ...] = (
+    ParamSpec('lipfm.mass', IDENTIFIED.mass, 'Effective LIPFM mass m of the controller '
+              '(identified; the nominal robot has 21.8 kg)', 'kg', 0.01, 1000.0),
+    ParamSpec('lipfm.com_height', IDENTIFIED.com_height, 'Effective LIPFM CoM height z0 '
+              '(omega = sqrt(g / z0)) of the controller (identified)', 'm', 0.01, 5.0),
+    ParamSpec('lipfm.inertia', IDENTIFIED.inertia, 'Effective LIPFM trunk pitch inertia J '
+              'of the controller (identified)', 'kg m^2', 1.0e-4, 1000.0),
+)
+
+SHARED_SPECS: Tuple[ParamSpec, ...] = ROBOT_SPECS + LIPFM_SPECS + (
     ParamSpec('height_hold.stiffness', 400.0, 'CoM height hold stiffness k_p of '
               'F_z = M (g + k_p (z0 - z) - k_d z_dot)', '1/s^2', 0.0, 1.0e5),
     ParamSpec('height_hold.damping', 40.0, 'CoM height hold damping k_d', '1/s', 0.0, 1.0e4),
@@ -35,7 +54,8 @@ class SharedConfig:
     model : RobotModel
         Masses, lengths, limits, joint names.
     lipfm : LipfmParams
-        The LIPFM of the model (m = whole robot, z0, J = trunk inertia, tau_max).
+        The controller's LIPFM: ``lipfm.mass``, ``lipfm.com_height``,
+        ``lipfm.inertia``; ``tau_max`` and ``gravity`` of the robot model.
     height_gains : HeightGains
         Knee height-hold gains.
     margin_warn : float
@@ -56,9 +76,12 @@ def shared_config_from(values: Mapping[str, Any]) -> SharedConfig:
     """Build the :class:`SharedConfig`; raise ParameterRejected naming the parameter."""
     model = robot_model_from(values)
     try:
-        lipfm = model.lipfm_params()
+        lipfm = LipfmParams(mass=float(values['lipfm.mass']),
+                            com_height=float(values['lipfm.com_height']),
+                            inertia=float(values['lipfm.inertia']),
+                            tau_max=float(model.hip_torque_limit), gravity=float(model.gravity))
     except ValueError as exc:
-        raise ParameterRejected(f'robot model: {exc}') from exc
+        raise ParameterRejected(f'lipfm: {exc}') from exc
     gains = HeightGains(float(values['height_hold.stiffness']),
                         float(values['height_hold.damping']))
     return SharedConfig(model=model, lipfm=lipfm, height_gains=gains,
