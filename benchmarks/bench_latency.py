@@ -18,7 +18,9 @@ Four processes on this machine, one run:
   republish ``[hip velocity, gyro y]`` (SingleThreadedExecutor, one node);
 - a *listener* process records the receive time of both answer streams
   (``time.perf_counter_ns``: CLOCK_MONOTONIC, one clock for all processes),
-  so the driver's publishing never delays a receive time.
+  so the driver's publishing never delays a receive time; it spins rclpy's
+  C++ ``EventsExecutor`` where available (a Python executor pass per message
+  would load the 2 cores the measured nodes share).
 
 Latency of a push = receive time of the answer to the push sample minus the
 publish time of its ``/joint_states`` message (the first message that shows
@@ -28,7 +30,7 @@ command by more than half of the change the LQR law gives for the push
 (computed here with the pure code: 0.92 N m for 0.1 rad/s), so a reaction
 cannot be missed or faked by the threshold.  Samples without an answer
 (dropped by a best-effort subscription or a late process) are counted as
-``*_lost``, not timed.  Medians and p99 over all answered pushes, and the
+``*_lost``, not timed (also an answer later than ``WINDOW_NS``).  Medians and p99 over all answered pushes, and the
 ratio reflex/echo at the median (target <= 1.3).
 
 Usage::
@@ -97,7 +99,7 @@ except (KeyboardInterrupt, ExternalShutdownException):
 """
 
 LISTENER_SOURCE = r"""
-import array, json, sys, time
+import array, json, os, sys, time
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -120,10 +122,16 @@ def record(key):
 node.create_subscription(Float64MultiArray, '/effort_controller/commands', record('reflex'),
                          reliable)
 node.create_subscription(Float64MultiArray, '/echo/commands', record('echo'), reliable)
-executor = SingleThreadedExecutor()
+try:  # C++ event loop: far less CPU per message than a Python executor pass
+    from rclpy.experimental.events_executor import EventsExecutor
+    executor = EventsExecutor()
+except ImportError:
+    executor = SingleThreadedExecutor()
 executor.add_node(node)
+stop = sys.argv[1] + '.stop'  # the driver creates it when the run is over
 try:
-    executor.spin()
+    while not os.path.exists(stop):
+        executor.spin_once(timeout_sec=0.05)
 except (KeyboardInterrupt, ExternalShutdownException):
     pass
 with open(sys.argv[1], 'w') as out:
@@ -131,7 +139,10 @@ with open(sys.argv[1], 'w') as out:
 """
 
 #: Distinct push sizes (fractions of --push-rate added): each answer names its push.
-LEVELS = 8
+LEVELS = 64
+#: Longest latency that is timed [ns]; later answers count as lost.  Shorter than
+#: LEVELS pushes, so an answer can never be taken for the next push of its size.
+WINDOW_NS = 200_000_000
 
 
 def cpu_model():
@@ -210,7 +221,7 @@ def expected_hip_effort(rate: float) -> float:
     return efforts_for(model, tau, est.state, config.shared.height_gains)[0]
 
 
-def match_answers(pushes, times, values, expected, tolerance, window_ns=50_000_000):
+def match_answers(pushes, times, values, expected, tolerance, window_ns=WINDOW_NS):
     """
     Return the latency [ms] of each push that got its answer.
 
@@ -254,6 +265,7 @@ def run(seconds: float, push_every: int, push_rate: float, mode: str):
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Imu, JointState
     q_hip, q_knee = standing_pose(RobotModel())
+    load_start = os.getloadavg()[0]
     levels = [expected_hip_effort(push_rate_of(k, push_rate)) for k in range(LEVELS)]
     standing = expected_hip_effort(0.0)
     answers = levels + [standing]
@@ -302,6 +314,9 @@ def run(seconds: float, push_every: int, push_rate: float, mode: str):
         stamp0 = node.get_clock().now().nanoseconds
         warmup = 500
         gap = push_every if mode == 'lqr' else max(push_every, 500)
+        if LEVELS * gap * period_ns <= WINDOW_NS:
+            raise ValueError(f'--push-every {push_every}: pushes of one size must be more '
+                             f'than {WINDOW_NS * 1e-6:.0f} ms apart')
         for i in range(n):
             due = start + i * period_ns
             wait = due - time.perf_counter_ns()
@@ -321,6 +336,11 @@ def run(seconds: float, push_every: int, push_rate: float, mode: str):
             if is_push:
                 pushes.append((t_pub, k))
         time.sleep(0.5)  # the last answers
+        Path(str(received_file) + '.stop').touch()
+        try:
+            procs[2].wait(20.0)  # the listener writes its record and exits
+        except subprocess.TimeoutExpired:
+            pass
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -347,7 +367,7 @@ def run(seconds: float, push_every: int, push_rate: float, mode: str):
         'reflex_p99_ms': _percentile(reflex, 99),
         'echo_median_ms': statistics.median(echo) if echo else math.nan,
         'echo_p99_ms': _percentile(echo, 99),
-        'load_average_1min': os.getloadavg()[0],
+        'load_average_1min_start': load_start, 'load_average_1min': os.getloadavg()[0],
     }
     result['ratio_median'] = result['reflex_median_ms'] / result['echo_median_ms'] \
         if echo and reflex else math.nan
