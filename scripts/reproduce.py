@@ -63,13 +63,15 @@ CONTROLLERS = {
     'pratt': ('pratt', {}),
 }
 #: Controllers also run with ideal actuators (no SEA), per scenario.
-IDEAL = ('open_loop', 'closed_loop', 'lqr')
+IDEAL = {'STB': ('open_loop', 'closed_loop', 'lqr'), 'ATB': ('open_loop', 'closed_loop', 'lqr'),
+         'UTB': ('open_loop', 'open_loop_no_limit', 'closed_loop', 'lqr')}
 #: Which controllers run on which scenario.
 PLAN = {'STB': ('open_loop', 'open_loop_no_limit', 'closed_loop', 'lqr', 'pratt'),
         'ATB': ('open_loop', 'closed_loop', 'lqr'),
         'UTB': ('open_loop', 'open_loop_no_limit', 'closed_loop', 'lqr')}
 #: Plot colour key per controller label (hip_reflex.plots.COLOURS).
-COLOUR_KEY = {'open_loop': 'primitive_lqr', 'open_loop_no_limit': 'open_loop_no_limit',
+#: (Pratt is not drawn, so its purple marks the open loop without the pitch limit.)
+COLOUR_KEY = {'open_loop': 'primitive_lqr', 'open_loop_no_limit': 'pratt',
               'closed_loop': 'closed_loop', 'lqr': 'lqr', 'pratt': 'pratt'}
 
 
@@ -321,11 +323,11 @@ def _save(fig, plt, path):
     return shrink_png(path)
 
 
-def shrink_png(path, colours=48):
+def shrink_png(path, colours=64):
     """Re-write a PNG with an adaptive palette (keeps docs/img small); return the path."""
     from PIL import Image
     with Image.open(path) as img:
-        small = img.convert('RGB').quantize(colors=colours)
+        small = img.convert('RGB').quantize(colors=colours, method=Image.Quantize.FASTOCTREE)
     small.save(path, optimize=True)
     return Path(path)
 
@@ -369,29 +371,32 @@ def simulate(seeds, duration, out_dir: Path, pictures=True, log=print):
     from sim_bridge.config import SimConfig
     from sim_bridge.plant import BipedPlant
     predicted, _models = robot_predictions()
-    plant = BipedPlant()
-    ideal_plant = BipedPlant(SimConfig(actuator_mode='ideal'))
+    sea_config, ideal_config = SimConfig(), SimConfig(actuator_mode='ideal')
+    plant = BipedPlant(sea_config)  # for the snapshot replays only
     results = {}
     try:
         for name, labels in PLAN.items():
             sc = PAPER_SCENARIOS[name]
             results[name] = {}
             seed0 = {}
-            runs_of = [(lb, plant, lb) for lb in labels]
-            runs_of += [(lb, ideal_plant, lb + ' (ideal)') for lb in IDEAL]
+            runs_of = [(lb, sea_config, lb) for lb in labels]
+            runs_of += [(lb, ideal_config, lb + ' (ideal)') for lb in IDEAL[name]]
             for label, on, key in runs_of:
                 controller, changes = CONTROLLERS[label]
                 cfg = controller_config(controller, **changes)
                 runs = []
                 for seed in seeds:
                     t0 = time.perf_counter()
-                    r = run_episode(cfg, sc, duration=duration, seed=seed, plant=on)
+                    # A fresh plant per episode: a reused one carries history
+                    # (contact state) that flips marginal episodes.
+                    with BipedPlant(on) as fresh:
+                        r = run_episode(cfg, sc, duration=duration, seed=seed, plant=fresh)
                     runs.append({'seed': seed, 'fell': bool(r.fallen),
                                  'recovery_time': r.recovery_time,
                                  'peak_pitch': float(r.peak_pitch),
                                  'peak_tau': float(np.max(np.abs(r.tau))),
                                  'wall': time.perf_counter() - t0})
-                    if seed == seeds[0] and on is plant:
+                    if seed == seeds[0] and on is sea_config:
                         seed0[label] = r
                 results[name][key] = summarise(runs)
                 s = results[name][key]
@@ -423,7 +428,6 @@ def simulate(seeds, duration, out_dir: Path, pictures=True, log=print):
                         shrink_png(path, colours=32)
     finally:
         plant.close()
-        ideal_plant.close()
     return results
 
 
@@ -478,17 +482,39 @@ def model_tables(res) -> str:
     return '\n'.join(lines)
 
 
+def model_lqr_recovery(state, params, duration=5.0, dt=0.001):
+    """
+    Recovery time [s] of the saturated tuned LQR on the exact LIPFM (zero-order hold at ``dt``).
+
+    The same recovery test as the simulation (:func:`hip_reflex.evaluation.recovery_time`):
+    the paper's Fig. 12 vs 13 comparison inside its own model.
+    """
+    from hip_reflex import advance_constant_torque, as_state, lqr_torque
+    from hip_reflex.control_defaults import tuned_gain
+    from hip_reflex.evaluation import recovery_time
+    gain = tuned_gain(params)
+    x = as_state(state)
+    n = int(round(duration / dt))
+    truth = np.empty((n, 4))
+    for k in range(n):
+        truth[k] = x.as_tuple()
+        x = advance_constant_torque(x, params, lqr_torque(gain, x, params.tau_max), dt)
+    return recovery_time(np.arange(n) * dt, truth, params.omega)
+
+
 def robot_table() -> str:
     """Markdown of the model predictions for the section-5 robot."""
     rows, models = robot_predictions()
-    lines = ['| push | model | S0/Φ | case | sgn | T [s] | a | b | peak abs(θ) [rad] |',
-             '|---|---|---|---|---|---|---|---|---|']
+    lines = ['| push | model | S0/Φ | case | sgn | T [s] | a | b | peak abs(θ) [rad] | '
+             'tuned LQR on the same model: recovery [s] | T / LQR |',
+             '|---|---|---|---|---|---|---|---|---|---|---|']
     for name, by_model in rows.items():
         for label, sv in by_model.items():
             p = sv.primitive
+            lqr = model_lqr_recovery(sv.state, models[label])
             lines.append(f'| {name} | {label} | {sv.s0 / models[label].phi:+.3f} | {sv.case} | '
                          f'{p.sign:+d} | {p.T:.4f} | {p.a:.4f} | {p.b:.4f} | '
-                         f'{sv.peak_pitch:.3f} |')
+                         f'{sv.peak_pitch:.3f} | {_fmt(lqr)} | {_fmt(p.T / lqr, 2)} |')
     return '\n'.join(lines)
 
 

@@ -118,3 +118,13 @@ def test_summarise_counts_a_fall_as_infinite():
     s = reproduce.summarise(runs)
     assert (s['recovered'], s['falls'], s['median'], s['worst']) == (2, 1, 2.0, math.inf)
     assert s['peak_pitch_median'] == 0.7
+
+
+def test_model_lqr_recovery():
+    """From rest the LQR is recovered at once; after the STB push it is slower than T."""
+    rows, models = reproduce.robot_predictions()
+    params = models['nominal']
+    assert reproduce.model_lqr_recovery((0.0, 0.0, 0.0, 0.0), params, duration=1.0) == 0.0
+    stb = rows['STB']['nominal']
+    t_lqr = reproduce.model_lqr_recovery(stb.state, params)
+    assert t_lqr is not None and t_lqr > stb.primitive.T
