@@ -5,19 +5,28 @@ Every key of the YAML is a parameter the named node declares, of the same
 type (floats written with a decimal point); starting the nodes with the file
 gives them its values; a file with a bad value is refused at start-up with a
 reason naming the parameter (the on-set callback runs before declaration).
+The defaults are the no-ROS runner's closed-loop reflex (identified LIPFM,
+tuned LQR); ``controller`` is validated and a change waits for the end of the
+running primitive.
 """
 
 from pathlib import Path
 
+from hip_reflex.control_defaults import IDENTIFIED, TUNED_Q, TUNED_R
+from hip_reflex.evaluation import controller_config
 from hip_reflex.nodes.classifier_node import CLASSIFIER_SPECS
 from hip_reflex.nodes.generator_node import GENERATOR_SPECS
 from hip_reflex.nodes.lqr_node import LQR_SPECS
 from hip_reflex.nodes.params import ParamSpec
 from hip_reflex.nodes.reflex_node import ReflexNode
 from hip_reflex.nodes.shared import SHARED_SPECS
+import numpy as np
 import pytest
 import rclpy
 from rclpy.exceptions import InvalidParameterValueException
+from rclpy.parameter import Parameter
+from scipy.linalg import solve_continuous_are
+from test_nodes_harness import Harness
 import yaml
 
 pytestmark = pytest.mark.ros
@@ -103,3 +112,91 @@ def test_a_bad_yaml_value_is_refused_at_start_up(tmp_path, old, new, name):
             ReflexNode(context=context)
     finally:
         rclpy.shutdown(context=context)
+
+
+def controlled_reflex(**overrides):
+    """Return a ReflexNode with overrides (long sensor timeout, 200 Hz)."""
+    values = {'control_rate': 200.0, 'sensor_timeout': 5.0, **overrides}
+    return ReflexNode(parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
+
+
+@pytest.fixture
+def ros_context():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+def test_defaults_are_the_closed_loop_reflex_of_the_no_ros_runner(ros_context):
+    reflex = controlled_reflex()
+    try:
+        lipfm = reflex.lqr.config.shared.lipfm
+        assert (lipfm.mass, lipfm.com_height, lipfm.inertia) == (
+            IDENTIFIED.mass, IDENTIFIED.com_height, IDENTIFIED.inertia)
+        # K from scipy's Riccati solver on the identified LIPFM with the tuned Q, R.
+        a = np.array([[0, 1, 0, 0], [lipfm.omega ** 2, 0, 0, 0], [0, 0, 0, 1], [0, 0, 0, 0]],
+                     float)
+        b = np.array([[0.0], [-1.0 / (lipfm.mass * lipfm.com_height)], [0.0],
+                      [1.0 / lipfm.inertia]])
+        p = solve_continuous_are(a, b, np.diag(TUNED_Q), np.array([[TUNED_R]]))
+        assert np.array(reflex.lqr.config.gain) == pytest.approx((b.T @ p / TUNED_R)[0],
+                                                                 rel=1e-9)
+        # The generator's Commander is the no-ROS runner's closed-loop controller.
+        expected = controller_config('closed_loop', lqr_gain=reflex.lqr.config.gain,
+                                     control_period=1.0 / 200.0, sensor_timeout=5.0)
+        reflex.generator.link_lqr_gain(lambda: reflex.lqr.config.gain)
+        commander = reflex.generator._commander_for_tick()
+        assert commander._config == expected
+        assert commander._params == lipfm
+    finally:
+        for node in reflex.nodes():
+            node.destroy_node()
+
+
+def test_controller_is_validated_and_enabled_false_means_lqr(ros_context):
+    reflex = controlled_reflex()
+    try:
+        generator = reflex.generator
+        result = generator.set_parameters([Parameter('controller', value='fastest')])[0]
+        assert not result.successful
+        assert 'controller' in result.reason and 'fastest' in result.reason
+        assert generator.config.controller == 'closed_loop'
+        result = generator.set_parameters([Parameter('closed_loop.reenter_s', value=0.01)])[0]
+        assert not result.successful and 'closed_loop.reenter_s' in result.reason
+        assert generator.config.commander.closed_loop.reenter_s == 0.1
+        for value in ('open_loop', 'pratt', 'tracking', 'replan', 'lqr'):
+            assert generator.set_parameters([Parameter('controller', value=value)])[0].successful
+            assert generator.config.commander.controller == value
+        assert generator.set_parameters([Parameter('controller', value='closed_loop')])[0] \
+            .successful
+        assert generator.set_parameters([Parameter('enabled', value=False)])[0].successful
+        assert generator.config.controller == 'lqr'
+    finally:
+        for node in reflex.nodes():
+            node.destroy_node()
+
+
+def test_a_controller_change_takes_effect_between_pushes(ros_context):
+    reflex = controlled_reflex()
+    harness = Harness(reflex.parameters.config.model, reflex.nodes(),
+                      lambda: reflex.sensor_input.estimator)
+    try:
+        reflex.tick_log = []
+        for k in range(3):
+            harness.tick(k * 0.005)
+        for k in range(3, 6):  # an STB push: the closed-loop follower commands
+            harness.tick(k * 0.005, x=0.005, x_dot=0.2)
+        assert [t[1] for t in reflex.tick_log] == ['lqr'] * 3 + ['primitive'] * 3
+        assert reflex.generator.set_parameters([Parameter('controller', value='lqr')])[0] \
+            .successful
+        harness.tick(6 * 0.005, x=0.005, x_dot=0.2)  # mid-primitive: the follower stays
+        assert reflex.tick_log[-1][1] == 'primitive'
+        reflex.generator.cancel('test: the push is over')
+        harness.tick(7 * 0.005)
+        assert reflex.tick_log[-1][1] == 'lqr'
+        assert reflex.generator._commander._config.controller == 'lqr'  # rebuilt
+        assert reflex.commands_per_tick_violations == 0
+    finally:
+        harness.close()
+        for node in reflex.nodes():
+            node.destroy_node()
