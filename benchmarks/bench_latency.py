@@ -24,14 +24,15 @@ Four processes on this machine, one run:
 
 Latency of a push = receive time of the answer to the push sample minus the
 publish time of its ``/joint_states`` message (the first message that shows
-it).  The echo's answer carries the pushed hip velocity.  The reflex's
-answer is the command whose hip effort differs from the median (standing)
-command by more than half of the change the LQR law gives for the push
-(computed here with the pure code: 0.92 N m for 0.1 rad/s), so a reaction
-cannot be missed or faked by the threshold.  Samples without an answer
-(dropped by a best-effort subscription or a late process) are counted as
-``*_lost``, not timed (also an answer later than ``WINDOW_NS``).  Medians and p99 over all answered pushes, and the
-ratio reflex/echo at the median (target <= 1.3).
+it).  Pushes come in LEVELS sizes, so each answer names its push: the echo's
+carries the pushed hip velocity, the reflex's the left-hip effort that the
+pure code of the reflex (estimator, saturated LQR, virtual leg, with the
+node's defaults) gives for that push (``expected_hip_effort``), within a
+quarter of the spacing between sizes; so a reaction can neither be missed
+nor faked by a threshold.  Samples without an answer (dropped by a
+best-effort subscription or a late process) are counted as ``*_lost``, not
+timed (also an answer later than ``WINDOW_NS``).  Medians and p99 over all
+answered pushes, and the ratio reflex/echo at the median (target <= 1.3).
 
 Usage::
 
