@@ -57,21 +57,22 @@ STRIP_INTERVAL = {'STB': 0.08, 'ATB': 0.05, 'UTB': 0.08}
 #: Controllers of part 2: label -> (controller name, config changes).
 CONTROLLERS = {
     'open_loop': ('open_loop', {}),
-    'open_loop_no_limit': ('open_loop', {'theta_max': None}),
+    'open_loop_paper': ('open_loop', {'theta_max': None, 'torque_headroom': 1.0}),
     'closed_loop': ('closed_loop', {}),
     'lqr': ('lqr', {}),
     'pratt': ('pratt', {}),
 }
 #: Controllers also run with ideal actuators (no SEA), per scenario.
-IDEAL = {'STB': ('open_loop', 'closed_loop', 'lqr'), 'ATB': ('open_loop', 'closed_loop', 'lqr'),
-         'UTB': ('open_loop', 'open_loop_no_limit', 'closed_loop', 'lqr')}
+IDEAL = {'STB': ('open_loop', 'open_loop_paper', 'closed_loop', 'lqr'),
+         'ATB': ('open_loop', 'closed_loop', 'lqr'),
+         'UTB': ('open_loop', 'open_loop_paper', 'closed_loop', 'lqr')}
 #: Which controllers run on which scenario.
-PLAN = {'STB': ('open_loop', 'open_loop_no_limit', 'closed_loop', 'lqr', 'pratt'),
+PLAN = {'STB': ('open_loop', 'open_loop_paper', 'closed_loop', 'lqr', 'pratt'),
         'ATB': ('open_loop', 'closed_loop', 'lqr'),
-        'UTB': ('open_loop', 'open_loop_no_limit', 'closed_loop', 'lqr')}
+        'UTB': ('open_loop', 'open_loop_paper', 'closed_loop', 'lqr')}
 #: Plot colour key per controller label (hip_reflex.plots.COLOURS).
 #: (Pratt is not drawn, so its purple marks the open loop without the pitch limit.)
-COLOUR_KEY = {'open_loop': 'primitive_lqr', 'open_loop_no_limit': 'pratt',
+COLOUR_KEY = {'open_loop': 'primitive_lqr', 'open_loop_paper': 'pratt',
               'closed_loop': 'closed_loop', 'lqr': 'lqr', 'pratt': 'pratt'}
 
 
@@ -407,8 +408,8 @@ def simulate(seeds, duration, out_dir: Path, pictures=True, log=print):
                 prim = predicted[name]['identified'].primitive
                 plan = PlanInfo(prim.kind, 0.0, prim.T, prim.a, prim.b)
                 eps = [_episode(seed0[lb], name, lb, IDENTIFIED.omega,
-                                plan if lb == 'open_loop_no_limit' or (
-                                    lb == 'open_loop' and 'open_loop_no_limit' not in labels)
+                                plan if lb == 'open_loop_paper' or (
+                                    lb == 'open_loop' and 'open_loop_paper' not in labels)
                                 else None)
                        for lb in labels if lb != 'pratt']
                 names = [lb for lb in labels if lb != 'pratt']
