@@ -305,6 +305,13 @@ def test_episodes_are_deterministic_and_reset_leaves_no_state():
         first = run(a)
         np.testing.assert_array_equal(run(a), first)
         np.testing.assert_array_equal(run(b), first)
+        # A different episode in between (here a fall) must leave nothing
+        # behind either: contact caches, actuator or push state.
+        a.reset(theta=0.4, theta_dot=1.0)
+        a.apply_push([30.0, 0.0, 0.0], [0.0, 5.0, 0.0], 0.05)
+        for _ in range(400):
+            a.step(np.zeros(4))
+        np.testing.assert_array_equal(run(a), first)
 
 
 def test_reset_after_a_fall_is_standing_again(plant):
