@@ -76,13 +76,18 @@ def _fmt(value):
 def main(argv=None):
     """Run the benchmarks (all, or those named) and write the report."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument('names', nargs='*', help='benchmark stems, e.g. bench_solver')
+    parser.add_argument('names', nargs='*',
+                        help='benchmark stems, e.g. bench_solver (rerun these, keep the rest)')
     parser.add_argument('--out', type=Path, default=DOCS / 'benchmarks.md')
     args = parser.parse_args(argv)
     scripts = sorted(HERE.glob('bench_*.py'))
     if args.names:
         scripts = [s for s in scripts if s.stem in args.names]
     results, failed = {}, []
+    previous = args.out.with_suffix('.json')
+    if args.names and previous.exists():
+        # Named benchmarks only: keep the other results of the last full run.
+        results = json.loads(previous.read_text()).get('results', {})
     with tempfile.TemporaryDirectory() as tmp:
         for script in scripts:
             print(f'[bench] {script.stem} ...', flush=True)
