@@ -38,6 +38,7 @@ from hip_reflex.bag import BagWriter
 from hip_reflex.bag_recorder import BagRecorder
 from hip_reflex.episode import Episode, PlanInfo
 from hip_reflex.scenarios import Controller, Scenario, Variant
+from sim_bridge.config import FALL_COM_HEIGHT, FALL_PITCH_LIMIT
 
 #: DESIGN.md 3.2 topics with their types (the service /sim_bridge/reset is not a topic).
 GRAPH_TOPICS = (
@@ -55,9 +56,9 @@ REFLEX_PREFIXES = ('/reflex_node/', '/disturbance_classifier/', '/primitive_gene
                    '/lqr_fallback/')
 REFLEX_NODES = ('reflex_node', 'disturbance_classifier', 'primitive_generator',
                 'lqr_fallback')
-#: Ground truth beyond these means fallen (matches the bridge's default fall pitch).
-FALL_PITCH = 1.3  # [rad]
-FALL_HEIGHT = 0.2  # [m]
+#: Ground truth beyond these means fallen: the simulated biped's own limits.
+FALL_PITCH = FALL_PITCH_LIMIT  # [rad]
+FALL_HEIGHT = FALL_COM_HEIGHT  # [m]
 #: Standing time under the reflex before the push [s of sim time].
 SETTLE = 0.5
 

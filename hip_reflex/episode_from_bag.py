@@ -24,6 +24,7 @@ from typing import Optional
 
 from hip_reflex.bag import read_topics
 from hip_reflex.episode import Episode, PlanInfo
+from sim_bridge.config import FALL_COM_HEIGHT, FALL_PITCH_LIMIT
 
 DEFAULT_JOINTS = ('left_hip', 'left_knee', 'right_hip', 'right_knee')
 #: Tolerance of the push stamp (the bridge reports it with 1 ms resolution) [s].
@@ -133,6 +134,7 @@ def episode_from_bag(path, scenario, controller: str, push_stamp: float, omega: 
             b = times[2] / total if len(times) >= 4 else 1.0
             episode.plan = PlanInfo(kind or '?', _stamp(plan_msg.header) - push_stamp, total,
                                     a, b, solve_us)
-    pitch_fell = any(abs(v) > 1.3 for v in theta) or any(v < 0.2 for v in z)
+    pitch_fell = (any(abs(v) > FALL_PITCH_LIMIT for v in theta)
+                  or any(v < FALL_COM_HEIGHT for v in z))
     episode.fell = fallen or pitch_fell
     return episode

@@ -30,6 +30,13 @@ def _check_nonnegative(name: str, value: float) -> None:
         raise SimConfigError(f'{name} must be a finite number >= 0, got {value!r}')
 
 
+#: |trunk pitch| [rad] beyond which the simulated biped counts as fallen (the
+#: plant's default; evaluations of recorded ground truth use the same value).
+FALL_PITCH_LIMIT = 1.4
+#: Whole-robot CoM height [m] below which recorded ground truth counts as fallen.
+FALL_COM_HEIGHT = 0.2
+
+
 @dataclass(frozen=True)
 class SeaParams:
     """
@@ -148,7 +155,7 @@ class SimConfig:
     actuator_mode: str = 'sea'
     hip_actuator: SeaParams = field(default_factory=SeaParams)
     knee_actuator: SeaParams = field(default_factory=_default_knee)
-    fall_pitch_limit: float = 1.4  # [rad]
+    fall_pitch_limit: float = FALL_PITCH_LIMIT  # [rad]
     fall_airborne_time: float = 0.1  # [s]
 
     def __post_init__(self):

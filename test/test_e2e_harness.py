@@ -36,6 +36,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sim_bridge.config import FALL_COM_HEIGHT, FALL_PITCH_LIMIT
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
@@ -102,9 +103,9 @@ TABLE_HEADER = ('| scenario | controller | case | S0 [m/s] | outcome | recovery 
                 'peak abs(theta) [rad] | wall [s] |\n|---|---|---|---|---|---|---|---|')
 
 
-#: |theta| [rad] counted as a fall: the simulated biped falls at 1.4 rad, and the
-#: closed-loop pitch guard and the tuned LQR both hold the UTB trunk at about 1.30 rad.
-FALL_PITCH = 1.35
+#: |theta| [rad] counted as a fall: the simulated biped's own fall pitch (1.4 rad;
+#: the closed-loop pitch guard and the tuned LQR both hold the UTB trunk at ~1.30 rad).
+FALL_PITCH = FALL_PITCH_LIMIT
 
 
 def evaluate(episode: Episode, omega: float, fall_pitch: float = FALL_PITCH) -> None:
@@ -112,7 +113,7 @@ def evaluate(episode: Episode, omega: float, fall_pitch: float = FALL_PITCH) -> 
     s_tol, theta_tol, rate_tol = RECOVERED
     last_bad = None
     for t, x, x_dot, theta, rate, z in episode.truth:
-        if abs(theta) > fall_pitch or z < 0.2:
+        if abs(theta) > fall_pitch or z < FALL_COM_HEIGHT:
             episode.fell = True
         if not (abs(omega * x + x_dot) < s_tol and abs(theta) < theta_tol
                 and abs(rate) < rate_tol):
