@@ -24,25 +24,16 @@ import argparse
 import json
 import os
 from pathlib import Path
-import platform
 import signal
 import statistics
 import subprocess
 import sys
 import time
 
+from machine import cpu_model
+
+
 REPO = Path(__file__).resolve().parents[1]
-
-
-def cpu_model():
-    """Return the CPU model name from /proc/cpuinfo (or the platform string)."""
-    try:
-        for line in Path('/proc/cpuinfo').read_text().splitlines():
-            if line.startswith('model name'):
-                return line.split(':', 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def percentile(values, q):

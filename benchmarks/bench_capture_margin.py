@@ -31,11 +31,12 @@ import math
 import multiprocessing
 import time
 
-from bench_recovery import cpu_name
 from hip_reflex.control_defaults import IDENTIFIED
 from hip_reflex.errors import UnrecoverableDisturbance
 from hip_reflex.evaluation import controller_config, DEFAULT_THETA_MAX, run_episode, Scenario
 from hip_reflex.solver import solve_primitive
+from machine import cpu_model
+
 
 CONTROLLERS = ('closed_loop', 'open_loop', 'lqr', 'pratt')
 ACTUATORS = ('sea', 'ideal')
@@ -200,7 +201,7 @@ def main():
             episodes[(c, a, p)] = runs
     wall = time.perf_counter() - start
     rows = rows_of(results, limits, phi, brackets, iterations)
-    print(f'CPU: {cpu_name()}; {workers} workers; {iterations} bisection steps per search; '
+    print(f'CPU: {cpu_model()}; {workers} workers; {iterations} bisection steps per search; '
           f'no sensor noise; wall {wall:.1f} s')
     print(f'Phi = {phi:.4f} m/s; model limits (theta_max = {THETA_MAX} rad): '
           f'x_dot0 {limits["x_dot"]:.4f} m/s = {limits["x_dot"] / phi:.3f} Phi, '
@@ -217,7 +218,7 @@ def main():
         command = ('PYTHONPATH=. .venv/bin/python benchmarks/bench_capture_margin.py'
                    + (' --quick' if args.quick else ''))
         out = {'title': 'Capture margin: largest recovered push per controller and actuator',
-               'command': command, 'cpu': cpu_name(), 'workers': workers,
+               'command': command, 'cpu': cpu_model(), 'workers': workers,
                'iterations': iterations, 'phi': phi, 'model_limit_x_dot0': limits['x_dot'],
                'model_limit_theta_dot0': limits['theta_dot'], 'theta_max': THETA_MAX,
                'wall_s': wall, 'table': rows,

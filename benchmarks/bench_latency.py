@@ -50,13 +50,15 @@ import json
 import math
 import os
 from pathlib import Path
-import platform
 import signal
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+
+from machine import cpu_model
+
 
 REPO = Path(__file__).resolve().parents[1]
 JOINTS = ('left_hip', 'left_knee', 'right_hip', 'right_knee')
@@ -144,17 +146,6 @@ LEVELS = 64
 #: Longest latency that is timed [ns]; later answers count as lost.  Shorter than
 #: LEVELS pushes, so an answer can never be taken for the next push of its size.
 WINDOW_NS = 200_000_000
-
-
-def cpu_model():
-    """Return the CPU model name from /proc/cpuinfo (or the platform string)."""
-    try:
-        for line in Path('/proc/cpuinfo').read_text().splitlines():
-            if line.startswith('model name'):
-                return line.split(':', 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def _reflex_argv(params_file: Path):

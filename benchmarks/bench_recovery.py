@@ -14,24 +14,13 @@ the falls, and the ratio to the tuned LQR.  ``--json PATH`` writes it all.
 import argparse
 import json
 import math
-import platform
 
 from hip_reflex.evaluation import controller_config, PAPER_SCENARIOS, run_episode
+from machine import cpu_model
 import numpy as np
 
+
 CONTROLLERS = ('closed_loop', 'replan', 'open_loop', 'pratt', 'lqr')
-
-
-def cpu_name():
-    """Return the CPU model name (Linux) or the platform's processor string."""
-    try:
-        with open('/proc/cpuinfo') as handle:
-            for line in handle:
-                if line.startswith('model name'):
-                    return line.split(':', 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def main():
@@ -60,7 +49,7 @@ def main():
                     'median': float(np.median(times)), 'worst': float(np.max(times)),
                     'times': times, 'falls': falls, 'recovered': sum(math.isfinite(t)
                                                                      for t in times)}
-    print(f'CPU: {cpu_name()}; seeds {args.first_seed}..{args.first_seed + args.seeds - 1} '
+    print(f'CPU: {cpu_model()}; seeds {args.first_seed}..{args.first_seed + args.seeds - 1} '
           f'of sensor noise, SEA actuators')
     print(f'{"controller":12s} {"scenario":8s} {"median [s]":>10s} {"worst [s]":>9s} '
           f'{"recovered":>9s} {"falls":>5s} {"/ LQR":>6s}')
@@ -70,7 +59,7 @@ def main():
         print(f'{controller:12s} {name:8s} {r["median"]:10.3f} {r["worst"]:9.3f} '
               f'{r["recovered"]:6d}/{args.seeds:<2d} {r["falls"]:5d} {ratio:6.2f}')
     if args.json:
-        out = {'cpu': cpu_name(), 'seeds': args.seeds, 'first_seed': args.first_seed,
+        out = {'cpu': cpu_model(), 'seeds': args.seeds, 'first_seed': args.first_seed,
                'results': [dict(controller=c, scenario=s, **r) for (c, s), r in results.items()]}
         with open(args.json, 'w') as handle:
             json.dump(out, handle, indent=1)

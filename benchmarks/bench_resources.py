@@ -18,7 +18,6 @@ import argparse
 import json
 import os
 from pathlib import Path
-import platform
 import signal
 import statistics
 import subprocess
@@ -26,19 +25,11 @@ import sys
 import tempfile
 import time
 
+from machine import cpu_model
+
+
 REPO = Path(__file__).resolve().parents[1]
 TICKS = os.sysconf('SC_CLK_TCK')
-
-
-def cpu_model():
-    """Return the CPU model name from /proc/cpuinfo (or the platform string)."""
-    try:
-        for line in Path('/proc/cpuinfo').read_text().splitlines():
-            if line.startswith('model name'):
-                return line.split(':', 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def _argv(name: str, module: str):

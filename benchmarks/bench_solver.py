@@ -18,12 +18,13 @@ import argparse
 import json
 import os
 from pathlib import Path
-import platform
 import statistics
 import sys
 import time
 
+from machine import cpu_model
 import numpy as np
+
 
 try:
     import hip_reflex  # noqa: F401
@@ -34,17 +35,6 @@ from hip_reflex import (LipfmParams, LipfmState, solve_primitive,  # noqa: E402,
                         solve_primitives_batch, UnrecoverableDisturbance)
 
 PARAMS = LipfmParams(mass=21.8, com_height=0.4, inertia=1.6, tau_max=20.0, gravity=9.81)
-
-
-def cpu_model():
-    """Return the CPU model name from /proc/cpuinfo (or the platform string)."""
-    try:
-        for line in Path('/proc/cpuinfo').read_text().splitlines():
-            if line.startswith('model name'):
-                return line.split(':', 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def utb_states(n, rng):

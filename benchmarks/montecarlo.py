@@ -32,13 +32,14 @@ from dataclasses import replace
 import json
 import math
 import multiprocessing
-import platform
 import time
 
 from hip_reflex.evaluation import controller_config, run_episode, Scenario
 from hip_reflex.faults import FaultConfig, FaultyPlant, NO_FAULTS
+from machine import cpu_model
 import numpy as np
 from scipy.stats import binomtest
+
 
 CONTROLLERS = ('closed_loop', 'open_loop', 'lqr', 'pratt')
 LABELS = {'closed_loop': 'closed-loop reflex', 'open_loop': 'open-loop primitive + LQR',
@@ -59,18 +60,6 @@ GROUPS = {
 BREAKDOWN_CONTROLLERS = ('closed_loop', 'lqr')
 DURATION = 4.0  # [s]
 HOLD = 0.5  # [s] recovered for this long ends the episode
-
-
-def cpu_name():
-    """Return the CPU model name (Linux) or the platform's processor string."""
-    try:
-        with open('/proc/cpuinfo') as handle:
-            for line in handle:
-                if line.startswith('model name'):
-                    return line.split(':', 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def episode(controller, x_dot, seed, faults):
@@ -310,7 +299,7 @@ def main():
         if args.json:
             with open(args.json, 'w') as handle:
                 json.dump({'title': 'Robustness Monte Carlo: one fault group at a time',
-                           'cpu': cpu_name(), 'limit': limit, 'fraction': args.breakdown,
+                           'cpu': cpu_model(), 'limit': limit, 'fraction': args.breakdown,
                            'n': n, 'seed': args.seed, 'seconds': time.time() - start,
                            'table': rows}, handle, indent=1)
         return
@@ -328,7 +317,7 @@ def main():
                 print(f'{done}/{len(jobs)} draws, {time.time() - start:.0f} s', flush=True)
     table = summarise(results, FRACTIONS, limit, n)
     out = {'title': 'Robustness Monte Carlo (faults and model error, SEA biped, no ROS)',
-           'cpu': cpu_name(), 'phi': IDENTIFIED.phi, 'limit': limit, 'n': n,
+           'cpu': cpu_model(), 'phi': IDENTIFIED.phi, 'limit': limit, 'n': n,
            'seeds': f'{args.seed} + 1000 i + k (i push size 0-{len(FRACTIONS) - 1}, '
                     f'k draw 0-{n - 1})',
            'faults': faults.__dict__ | {'delay_ticks': list(faults.delay_ticks)},

@@ -17,19 +17,11 @@ import subprocess
 import sys
 import tempfile
 
+from machine import cpu_model
+
+
 HERE = Path(__file__).resolve().parent
 DOCS = HERE.parent / 'docs'
-
-
-def cpu_model():
-    """Return the CPU model name from /proc/cpuinfo (or the platform string)."""
-    try:
-        for line in Path('/proc/cpuinfo').read_text().splitlines():
-            if line.startswith('model name'):
-                return line.split(':', 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def machine():
