@@ -136,6 +136,20 @@ def bridge_command(*ros_args):
     return [sys.executable, '-c', code, '--ros-args', *ros_args]
 
 
+def stop_graph(executor, nodes, bridge, log) -> None:
+    """Destroy the in-process nodes, end the bridge subprocess (by its pid), close its log."""
+    for node in nodes:
+        executor.remove_node(node)
+        node.destroy_node()
+    bridge.terminate()
+    try:
+        bridge.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        bridge.kill()
+        bridge.wait(timeout=10)
+    log.close()
+
+
 def set_remote(node, spin_until, target, values):
     """Set double parameters of another node through its set_parameters service."""
     client = node.create_client(SetParameters, f'/{target}/set_parameters')
@@ -271,14 +285,5 @@ def run_episode(name: str, controller: str = 'closed_loop', duration: float = 3.
         episode.clock_now = reflex.get_clock().now().nanoseconds * 1e-9
     finally:
         episode.wall_time = time.monotonic() - started
-        for node in nodes:
-            executor.remove_node(node)
-            node.destroy_node()
-        bridge.terminate()
-        try:
-            bridge.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            bridge.kill()
-            bridge.wait(timeout=10)
-        log.close()
+        stop_graph(executor, nodes, bridge, log)
     return episode

@@ -34,7 +34,7 @@ from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
-from test_e2e_harness import bridge_command
+from test_e2e_harness import bridge_command, stop_graph
 
 pytestmark = [pytest.mark.ros, pytest.mark.sim]
 
@@ -211,16 +211,7 @@ def test_garbage_interleaved_into_the_live_stream_the_robot_keeps_standing():
             return all(values.get(k) == v for k, v in diag_counts.items())
         assert spin_until(shown, 5.0), diag_counts
     finally:
-        for node in nodes:
-            executor.remove_node(node)
-            node.destroy_node()
-        bridge.terminate()
-        try:
-            bridge.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            bridge.kill()
-            bridge.wait(timeout=10)
-        log.close()
+        stop_graph(executor, nodes, bridge, log)
 
     # The robot stayed up and ended at rest (ground truth).
     truth = np.array(record['truth'])
