@@ -58,6 +58,7 @@ from hip_reflex.errors import UnrecoverableDisturbance
 from hip_reflex.estimator import EstimatedState
 from hip_reflex.leg_kinematics import com_position, standing_pose
 from hip_reflex.lipfm import LipfmParams
+from hip_reflex.lqr import saturated_law
 from hip_reflex.replanner import (ClosedLoopConfig, CONTROLLERS, orbit_reference,
                                   ReplanningFollower, TrackingFollower)
 from hip_reflex.robot_model import RobotModel
@@ -283,10 +284,8 @@ class Commander:
 
     def lqr_torque(self, state) -> float:
         """Return the saturated LQR torque ``clip(-K s, +-tau_max)`` [N m] (paper Eq. 39)."""
-        k = self._config.lqr_gain
-        tau = -(k[0] * state.x + k[1] * state.x_dot + k[2] * state.theta
-                + k[3] * state.theta_dot)
-        return self._clip(tau)
+        return saturated_law(self._config.lqr_gain, state.x, state.x_dot, state.theta,
+                             state.theta_dot, self._tau_max)
 
     def _orbit_tail(self, now, state):
         """
@@ -304,10 +303,8 @@ class Commander:
             self._orbit = None
             return self.lqr_torque(state)
         ref = orbit_reference(handed, self._omega, max(elapsed, 0.0))
-        k = self._config.lqr_gain
-        tau = -(k[0] * (state.x - ref[0]) + k[1] * (state.x_dot - ref[1]) + k[2] * state.theta
-                + k[3] * state.theta_dot)
-        return self._clip(tau)
+        return saturated_law(self._config.lqr_gain, state.x - ref[0], state.x_dot - ref[1],
+                             state.theta, state.theta_dot, self._tau_max)
 
     def _clip(self, tau):
         limit = self._tau_max

@@ -14,6 +14,8 @@ The law is ``tau = clip(-K s, -tau_max, tau_max)`` (:func:`lqr_torque`).
 
 """
 
+import math
+
 from hip_reflex import _checks
 from hip_reflex.errors import InvalidParameter
 from hip_reflex.lipfm import as_state, LipfmParams
@@ -169,6 +171,36 @@ def closed_loop_eigenvalues(params, gain, dt=None):
     return np.linalg.eigvals(a_mat - b_mat @ k)
 
 
+def saturated_law(gain, x, x_dot, theta, theta_dot, tau_max):
+    """
+    Saturated LQR law ``tau = clip(-K s, -tau_max, tau_max)`` [N m] on plain floats.
+
+    The kernel of :func:`lqr_torque` without its input validation (numpy, tens
+    of microseconds), for control paths where ``K`` was validated once when it
+    was designed: the commander, the LQR node, the orbit tail (pass the state
+    minus its reference).  A non-finite result gives 0 N m.
+
+    Parameters
+    ----------
+    gain : sequence of 4 float
+        ``K`` for ``[x, x_dot, theta, theta_dot]``.
+    x, x_dot, theta, theta_dot : float
+        The state (or its deviation from a reference).
+    tau_max : float
+        Torque limit [N m], ``> 0``.
+
+    Returns
+    -------
+    float
+        The hip torque, ``|tau| <= tau_max``.
+
+    """
+    tau = -(gain[0] * x + gain[1] * x_dot + gain[2] * theta + gain[3] * theta_dot)
+    if not math.isfinite(tau):
+        return 0.0
+    return tau_max if tau > tau_max else (-tau_max if tau < -tau_max else tau)
+
+
 def lqr_torque(gain, state, tau_max):
     """
     Saturated LQR law ``tau = clip(-K s, -tau_max, tau_max)`` [N m].
@@ -193,5 +225,4 @@ def lqr_torque(gain, state, tau_max):
         raise InvalidParameter(f'gain must have 4 entries, got shape {k.shape}')
     tau_max = _checks.real('tau_max', tau_max, InvalidParameter, positive=True)
     s = as_state(state)
-    tau = -(k[0] * s.x + k[1] * s.x_dot + k[2] * s.theta + k[3] * s.theta_dot)
-    return min(tau_max, max(-tau_max, float(tau)))
+    return float(saturated_law(k, s.x, s.x_dot, s.theta, s.theta_dot, tau_max))

@@ -35,11 +35,10 @@ the sensors return.
 """
 
 from dataclasses import dataclass
-import math
 from typing import Callable, Optional, Tuple
 
 from hip_reflex.control_defaults import TUNED_Q, TUNED_R
-from hip_reflex.lqr import design_lqr
+from hip_reflex.lqr import design_lqr, saturated_law
 from hip_reflex.nodes import diagnostics as diag
 from hip_reflex.nodes.commands import CommandOutput, efforts_for
 from hip_reflex.nodes.conversions import make_estimator, stamp_to_seconds
@@ -104,15 +103,12 @@ def saturated_torque(gain, estimate, tau_max: float) -> float:
     """
     Return ``clip(-K s, -tau_max, tau_max)`` [N m] for the estimate (paper Eq. 39).
 
-    The law of ``hip_reflex.lqr.lqr_torque`` on plain floats: that function
-    validates its inputs with numpy on every call (tens of microseconds), while
-    here K was validated once when designed and the estimate is finite by
-    construction; this runs in the control path of every tick.  The tests
-    check both give the same torque.
+    ``hip_reflex.lqr.saturated_law`` (no per-call validation: K was validated
+    once when designed); this runs in the control path of every tick.  The
+    tests check it gives the torque of ``hip_reflex.lqr.lqr_torque``.
     """
-    tau = -(gain[0] * estimate.x + gain[1] * estimate.x_dot + gain[2] * estimate.theta
-            + gain[3] * estimate.theta_dot)
-    return tau_max if tau > tau_max else (-tau_max if tau < -tau_max else tau)
+    return saturated_law(gain, estimate.x, estimate.x_dot, estimate.theta,
+                         estimate.theta_dot, tau_max)
 
 
 def orbit_tail_torque(gain, estimate, reference, tau_max: float) -> float:
@@ -123,11 +119,8 @@ def orbit_tail_torque(gain, estimate, reference, tau_max: float) -> float:
     the law of ``hip_reflex.commander.Commander`` after a closed-loop hand-over.
     """
     x_ref, x_dot_ref = reference
-    tau = -(gain[0] * (estimate.x - x_ref) + gain[1] * (estimate.x_dot - x_dot_ref)
-            + gain[2] * estimate.theta + gain[3] * estimate.theta_dot)
-    if not math.isfinite(tau):
-        return 0.0
-    return tau_max if tau > tau_max else (-tau_max if tau < -tau_max else tau)
+    return saturated_law(gain, estimate.x - x_ref, estimate.x_dot - x_dot_ref,
+                         estimate.theta, estimate.theta_dot, tau_max)
 
 
 class LqrFallback(Node):
