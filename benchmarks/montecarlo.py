@@ -6,7 +6,8 @@ Without ROS, on the SEA biped: :func:`hip_reflex.evaluation.run_episode`
 :class:`hip_reflex.faults.FaultyPlant` (IMU noise and bias, encoder noise,
 10 % dropped joint and IMU samples, 1-5 ms sensing delay, mass, trunk inertia
 and CoM height of the simulated robot off by up to +-20 %, SEA stiffness by
-up to +-30 %; the controllers keep their nominal model).
+up to +-30 %; the controllers start from their nominal model, and all but the
+fixed-gain LQR identify the torque gains online, :mod:`hip_reflex.adaptation`).
 
 1. The *fault-free region* of the closed-loop reflex: the largest push
    ``x_dot0`` (through the CoM, ``x0 = 0``) it recovers without faults and
@@ -34,6 +35,7 @@ import math
 import multiprocessing
 import time
 
+from hip_reflex.adaptation import AdaptationConfig
 from hip_reflex.evaluation import controller_config, run_episode, Scenario
 from hip_reflex.faults import FaultConfig, FaultyPlant, NO_FAULTS
 from machine import cpu_model
@@ -41,9 +43,13 @@ import numpy as np
 from scipy.stats import binomtest
 
 
-CONTROLLERS = ('closed_loop', 'open_loop', 'lqr', 'pratt')
+CONTROLLERS = ('closed_loop', 'open_loop', 'lqr', 'lqr_fixed', 'pratt')
 LABELS = {'closed_loop': 'closed-loop reflex', 'open_loop': 'open-loop primitive + LQR',
-          'lqr': 'tuned LQR', 'pratt': 'Pratt + LQR'}
+          'lqr': 'tuned LQR, adaptive', 'lqr_fixed': 'tuned LQR, fixed gain',
+          'pratt': 'Pratt + LQR', 'closed_loop_fixed': 'closed-loop reflex, no adaptation'}
+#: Controller keys that are not ``CommanderConfig.controller`` values: (controller, changes).
+VARIANTS = {'lqr_fixed': ('lqr', {'adaptation': AdaptationConfig(enabled=False)}),
+            'closed_loop_fixed': ('closed_loop', {'adaptation': AdaptationConfig(enabled=False)})}
 FRACTIONS = (0.25, 0.5, 0.65, 0.8, 0.9, 1.0)
 #: One fault group at a time (the others off), for ``--breakdown``.
 GROUPS = {
@@ -57,15 +63,21 @@ GROUPS = {
     'CoM height +-20 %': {'com_height_error': 0.2},
     'SEA stiffness +-30 %': {'stiffness_error': 0.3},
 }
-BREAKDOWN_CONTROLLERS = ('closed_loop', 'lqr')
+BREAKDOWN_CONTROLLERS = ('closed_loop', 'lqr', 'lqr_fixed')
 DURATION = 4.0  # [s]
 HOLD = 0.5  # [s] recovered for this long ends the episode
+
+
+def config_of(key):
+    """Return the CommanderConfig of a controller key (:data:`LABELS`)."""
+    controller, changes = VARIANTS.get(key, (key, {}))
+    return controller_config(controller, **changes)
 
 
 def episode(controller, x_dot, seed, faults):
     """Return ``(recovered, fallen, recovery_time, draw)`` of one faulty episode."""
     with FaultyPlant(faults, np.random.default_rng(seed)) as plant:
-        r = run_episode(controller_config(controller), Scenario('push', x_dot=x_dot),
+        r = run_episode(config_of(controller), Scenario('push', x_dot=x_dot),
                         duration=DURATION, seed=None, plant=plant, record=False,
                         stop_on_recovery=HOLD)
         t = None if r.recovery_time is None else r.recovery_time + plant.delay
@@ -141,7 +153,7 @@ SENSITIVITY = (('mass', 'mass_scale', lambda v: abs(v - 1.0)),
                ('delay', 'delay_ticks', float))
 
 
-def sensitivity(draws, controllers=('closed_loop', 'lqr')):
+def sensitivity(draws, controllers=('closed_loop', 'lqr', 'lqr_fixed')):
     """
     Recovery rate over all push sizes split at the median of each fault's size.
 
@@ -215,12 +227,16 @@ def targets(table):
                     'detail': f'{ok}/{n} = {ok / n:.3f} (95 % CI {low:.3f}-{high:.3f}); the '
                               f'interval lower bound '
                               f'{"meets" if low >= rate else "does not meet"} it'})
-    worse = [f for f in fractions
-             if rows[(f, 'closed_loop')]['recovered'] < rows[(f, 'lqr')]['recovered']]
-    out.append({'target': 'closed-loop reflex never recovers fewer pushes than the tuned LQR',
-                'met': not worse,
-                'detail': 'worse at fractions ' + ', '.join(f'{f:.2f}' for f in worse)
-                if worse else 'at no push size'})
+    for baseline in ('lqr_fixed', 'lqr'):
+        worse = [f for f in fractions if rows[(f, 'closed_loop')]['recovered']
+                 < rows[(f, baseline)]['recovered']]
+        out.append({'target': f'closed-loop reflex never recovers fewer pushes than the '
+                              f'{LABELS[baseline]}',
+                    'met': not worse,
+                    'detail': 'fewer at fractions ' + ', '.join(
+                        f'{f:.2f} ({rows[(f, "closed_loop")]["recovered"]} vs '
+                        f'{rows[(f, baseline)]["recovered"]})' for f in worse)
+                    if worse else 'at no push size'})
     return out
 
 

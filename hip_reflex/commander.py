@@ -48,11 +48,13 @@ The output is always finite, ``|tau| <= tau_max`` and every effort within its
 joint limit.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import enum
 import math
 from typing import Optional, Sequence, Tuple
 
+from hip_reflex.adaptation import AdaptationConfig, TorqueGainIdentifier
+from hip_reflex.control_defaults import lqr_gain as design_gain
 from hip_reflex.detector import DisturbanceEvent
 from hip_reflex.errors import UnrecoverableDisturbance
 from hip_reflex.estimator import EstimatedState
@@ -118,6 +120,13 @@ class CommanderConfig:
         saturated LQR alone, the baseline).
     closed_loop : ClosedLoopConfig
         Settings of the closed-loop followers.
+    adaptation : AdaptationConfig
+        Online identification of the torque gains (:mod:`hip_reflex.adaptation`);
+        off by default here (the nodes and :mod:`hip_reflex.evaluation` turn it on).
+    lqr_weights : tuple (q, r) or None
+        LQR weights (:func:`hip_reflex.control_defaults.lqr_gain`) with which
+        ``lqr_gain`` is re-designed for the identified model; None: the gain is
+        kept (the identified model is still used for planning and the gate).
 
     """
 
@@ -131,6 +140,8 @@ class CommanderConfig:
     height_gains: HeightGains = DEFAULT_HEIGHT_GAINS
     controller: str = 'closed_loop'
     closed_loop: ClosedLoopConfig = ClosedLoopConfig()
+    adaptation: AdaptationConfig = AdaptationConfig(enabled=False)
+    lqr_weights: Optional[Tuple[Sequence[float], float]] = None
 
     def __post_init__(self):
         if self.controller not in CONTROLLERS:
@@ -162,6 +173,16 @@ class CommanderConfig:
                                       or not math.isfinite(value) or value <= 0.0):
                 raise ValueError(f'CommanderConfig.{name} must be None or finite > 0, '
                                  f'got {value!r}')
+        if not isinstance(self.adaptation, AdaptationConfig):
+            raise ValueError(f'CommanderConfig.adaptation must be an AdaptationConfig, '
+                             f'got {self.adaptation!r}')
+        if self.lqr_weights is not None:
+            try:
+                q, r = self.lqr_weights
+                design_gain(RobotModel().lipfm_params(), q, r)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f'CommanderConfig.lqr_weights must be (q, r) of an LQR '
+                                 f'design, got {self.lqr_weights!r}: {exc}') from None
         if not isinstance(self.height_gains, HeightGains):
             raise ValueError(f'CommanderConfig.height_gains must be HeightGains, '
                              f'got {self.height_gains!r}')
@@ -240,33 +261,116 @@ class Commander:
         Settings.
     params : LipfmParams, optional
         LIPFM parameters; default ``model.lipfm_params()``.
+    identifier : TorqueGainIdentifier, optional
+        A shared online identifier (it outlives this Commander, e.g. in a node
+        that rebuilds the Commander when a setting changes); default: a new one
+        on ``params`` if ``config.adaptation.enabled``.
 
     """
 
     def __init__(self, model: RobotModel, config: CommanderConfig,
-                 params: Optional[LipfmParams] = None):
+                 params: Optional[LipfmParams] = None,
+                 identifier: Optional[TorqueGainIdentifier] = None):
         if not isinstance(model, RobotModel):
             raise TypeError(f'model must be a RobotModel, got {model!r}')
         if not isinstance(config, CommanderConfig):
             raise TypeError(f'config must be a CommanderConfig, got {config!r}')
+        if identifier is not None and not isinstance(identifier, TorqueGainIdentifier):
+            raise TypeError(f'identifier must be a TorqueGainIdentifier, got {identifier!r}')
         self._model = model
         self._config = config
-        self._params = model.lipfm_params() if params is None else params
-        self._tau_max = float(self._params.tau_max)
-        self._omega = float(self._params.omega)
-        self._plan_params = LipfmParams(
-            mass=self._params.mass, com_height=self._params.com_height,
-            inertia=self._params.inertia, tau_max=self._tau_max * config.torque_headroom,
-            gravity=self._params.gravity)
+        params = model.lipfm_params() if params is None else params
+        self._tau_max = float(params.tau_max)
+        self._gain = config.lqr_gain
+        self._set_params(params)
+        if identifier is None and config.adaptation.enabled:
+            identifier = TorqueGainIdentifier(params, config.adaptation)
+        self._identifier = identifier
+        self._used_ratios = (1.0, 1.0, 1.0)
+        self._model_trusted = True
+        self._untrusted_reason = ''
         q_hip, q_knee = standing_pose(model)
         x, z_foot = com_position(model, 0.0, q_hip, q_knee)
         self._nominal = EstimatedState(stamp=0.0, x=x, x_dot=0.0, theta=0.0, theta_dot=0.0,
                                        z=z_foot + model.foot_radius, z_dot=0.0,
                                        q_hip=q_hip, q_knee=q_knee)
         self.reset()
+        if identifier is not None:
+            self._adapt()
+
+    def _set_params(self, params):
+        """Plan, feed back and judge recoverability with ``params`` from now on."""
+        self._params = params
+        self._omega = float(params.omega)
+        self._plan_params = LipfmParams(
+            mass=params.mass, com_height=params.com_height, inertia=params.inertia,
+            tau_max=self._tau_max * self._config.torque_headroom, gravity=params.gravity)
+
+    @property
+    def identifier(self) -> Optional[TorqueGainIdentifier]:
+        """Return the online torque-gain estimator (None: adaptation off)."""
+        return self._identifier
+
+    @property
+    def gain(self) -> Tuple[float, float, float, float]:
+        """Return the LQR gain in use (re-designed for the identified model if adapting)."""
+        return self._gain
+
+    @property
+    def params(self) -> LipfmParams:
+        """Return the LIPFM in use (the identified one if adapting)."""
+        return self._params
+
+    @property
+    def model_trusted(self) -> bool:
+        """Return False while the identified model is off beyond ``model_tolerance``."""
+        return self._model_trusted
+
+    def _adapt(self):
+        """
+        Use the identifier's model: re-design the LQR, re-plan with it, gate the primitive.
+
+        Only a change of more than ``min_change`` in a gain is applied.  When
+        the identified ``a`` or ``c`` is off the configured model by more than
+        ``model_tolerance``, a running primitive is dropped for the LQR and no
+        new one is planned (the time-optimal bangs amplify a model error; the
+        re-designed LQR does not need the model to be exact).
+        """
+        ident = self._identifier
+        cfg = ident.config
+        ratios = ident.ratios
+        if max(abs(a / b - 1.0) for a, b in zip(ratios, self._used_ratios)) > cfg.min_change:
+            self._used_ratios = ratios
+            params = ident.params()
+            if self._config.lqr_weights is not None:
+                q, r = self._config.lqr_weights
+                try:
+                    self._gain = design_gain(params, q, r)
+                except ValueError:  # no stabilising design (cannot happen in the bounds)
+                    pass
+            # A running follower keeps the model it was started with: changing
+            # its plan model mid-primitive made it fall on the nominal robot
+            # (docs/robustness.md); the next push plans with the new one.
+            self._set_params(params)
+        departure = ident.departure
+        trusted = departure <= cfg.model_tolerance
+        if not trusted and self._model_trusted:
+            self._untrusted_reason = (
+                f'identified model off by {departure:.1%} (a x{ratios[0]:.3f}, '
+                f'c x{ratios[1]:.3f}) > model_tolerance {cfg.model_tolerance:.1%}')
+        self._model_trusted = trusted
+        if not trusted and self._mode is Mode.PRIMITIVE:
+            self._primitive = None
+            self._start = None
+            self._follower = None
+            self._orbit = None
+            self._handed_over = True
+            self._reentries = _MAX_REENTRIES
+            self._mode = Mode.STANDING
+            self._reason = f'{self._untrusted_reason}: primitive dropped, LQR'
 
     def reset(self):
-        """Back to STANDING with no plan and no remembered state."""
+        """Back to STANDING with no plan and no remembered state (the identifier stays)."""
         self._mode = Mode.STANDING
         self._primitive = None
         self._start = None
@@ -276,6 +380,7 @@ class Commander:
         self._orbit = None  # (stamp, state) of a closed-loop hand-over: the orbit tail
         self._reentries = 0
         self._reason = 'standing'
+        self._deferred = None  # (event, identifier samples then): cold-start wait
 
     @property
     def mode(self) -> Mode:
@@ -284,7 +389,7 @@ class Commander:
 
     def lqr_torque(self, state) -> float:
         """Return the saturated LQR torque ``clip(-K s, +-tau_max)`` [N m] (paper Eq. 39)."""
-        return saturated_law(self._config.lqr_gain, state.x, state.x_dot, state.theta,
+        return saturated_law(self._gain, state.x, state.x_dot, state.theta,
                              state.theta_dot, self._tau_max)
 
     def _orbit_tail(self, now, state):
@@ -303,7 +408,7 @@ class Commander:
             self._orbit = None
             return self.lqr_torque(state)
         ref = orbit_reference(handed, self._omega, max(elapsed, 0.0))
-        return saturated_law(self._config.lqr_gain, state.x - ref[0], state.x_dot - ref[1],
+        return saturated_law(self._gain, state.x - ref[0], state.x_dot - ref[1],
                              state.theta, state.theta_dot, self._tau_max)
 
     def _clip(self, tau):
@@ -315,7 +420,7 @@ class Commander:
     def _new_follower(self):
         cfg = self._config
         cls = ReplanningFollower if cfg.controller == 'replan' else TrackingFollower
-        return cls(self._params, self._plan_params, cfg.lqr_gain, cfg.closed_loop,
+        return cls(self._params, self._plan_params, self._gain, cfg.closed_loop,
                    theta_max=cfg.theta_max, mu=cfg.mu)
 
     def _start_follower(self, stamp, initial, what):
@@ -341,6 +446,23 @@ class Commander:
         if controller == 'lqr':
             self._reason = f'push (case {event.case}, S0 = {event.s0:.4g} m/s): LQR only'
             return
+        if not self._model_trusted:
+            self._reason = (f'push (case {event.case}, S0 = {event.s0:.4g} m/s): '
+                            f'{self._untrusted_reason}: LQR only')
+            return
+        ident = self._identifier
+        if (self._deferred is None and ident is not None
+                and ident.samples < ident.config.cold_samples):
+            self._deferred = (event, ident.samples)
+            self._mode = Mode.STANDING
+            self._follower = None
+            self._primitive = None
+            self._start = None
+            self._orbit = None
+            self._reason = (f'push (case {event.case}, S0 = {event.s0:.4g} m/s): cold start, '
+                            'LQR while the torque gains are identified')
+            return
+        self._deferred = None
         self._follower = None
         self._handed_over = False
         self._orbit = None
@@ -371,6 +493,25 @@ class Commander:
                         f'm/s, T = {primitive.T:.4g} s, a = {primitive.a:.4g}, '
                         f'b = {primitive.b:.4g})')
 
+    def _deferred_event(self, now, state):
+        """
+        Return the deferred push re-stated at ``now``, or None to keep waiting.
+
+        Ready once the identifier has ``cold_samples`` windows more than at the
+        push or ``cold_wait`` has passed; the plan starts from the current state
+        (``S``, recoverability re-evaluated on the model in use).
+        """
+        event, samples = self._deferred
+        cfg = self._identifier.config
+        if (self._identifier.samples < samples + cfg.cold_samples
+                and now - event.stamp < cfg.cold_wait):
+            return None
+        initial = state.lipfm_state()
+        s0 = self._omega * initial.x + initial.x_dot
+        phi = self._params.phi
+        return replace(event, stamp=state.stamp, state=state, initial=initial, s0=s0,
+                       recoverable=abs(s0) < phi, margin=1.0 - abs(s0) / phi)
+
     def _enter_unrecoverable(self, reason):
         self._mode = Mode.UNRECOVERABLE
         self._primitive = None
@@ -396,7 +537,7 @@ class Commander:
     def tick(self, now: float, state: Optional[EstimatedState],
              event: Optional[DisturbanceEvent] = None) -> Command:
         """
-        Return the one command of this tick.
+        Return the one command of this tick, then feed the online identifier.
 
         Parameters
         ----------
@@ -413,6 +554,18 @@ class Commander:
             If ``now`` is not finite.
 
         """
+        cmd = self._tick(now, state, event)
+        ident = self._identifier
+        if (ident is not None and cmd.mode is not Mode.STALE and state is not None
+                and self._finite(state)):
+            if ident.update(state.stamp, (state.x, state.x_dot, state.theta, state.theta_dot),
+                            cmd.tau):
+                self._adapt()
+        return cmd
+
+    def _tick(self, now: float, state: Optional[EstimatedState],
+              event: Optional[DisturbanceEvent] = None) -> Command:
+        """Return the one command of this tick (:meth:`tick` without the identifier)."""
         if not math.isfinite(now):
             raise ValueError(f'Commander.tick: now must be finite, got {now!r}')
         cfg = self._config
@@ -425,6 +578,7 @@ class Commander:
             self._mode = Mode.STALE
             self._primitive = None
             self._start = None
+            self._deferred = None
             self._follower = None
             self._handed_over = False
             self._orbit = None
@@ -442,7 +596,12 @@ class Commander:
             self._reason = 'sensors back: LQR'
 
         if event is not None:
+            self._deferred = None
             self._plan(event)
+        elif self._deferred is not None:
+            ready = self._deferred_event(now, state)
+            if ready is not None:
+                self._plan(ready)
 
         if (self._handed_over and self._mode is Mode.STANDING and event is None
                 and self._reentries < _MAX_REENTRIES

@@ -18,8 +18,9 @@ from dataclasses import dataclass, field
 import math
 from typing import Optional, Tuple
 
+from hip_reflex.adaptation import AdaptationConfig
 from hip_reflex.commander import Commander, CommanderConfig
-from hip_reflex.control_defaults import IDENTIFIED, tuned_gain
+from hip_reflex.control_defaults import IDENTIFIED, tuned_gain, TUNED_Q, TUNED_R
 from hip_reflex.detector import DetectorConfig, PushDetector
 from hip_reflex.estimator import Estimator, ImuSample, JointSample
 from hip_reflex.robot_model import RobotModel
@@ -145,11 +146,15 @@ def controller_config(controller='closed_loop', params=IDENTIFIED, **changes):
     """
     Return the :class:`CommanderConfig` of a named controller with the tuned defaults.
 
+    Online identification is on (:class:`hip_reflex.adaptation.AdaptationConfig`,
+    the LQR re-designed with the tuned weights), as in the nodes; pass
+    ``adaptation=AdaptationConfig(enabled=False)`` for the fixed tuned gain.
     ``changes`` override fields (e.g. ``torque_headroom``, ``lqr_gain``).
     """
     values = {'lqr_gain': tuned_gain(params), 'control_period': 0.001,
               'torque_headroom': DEFAULT_HEADROOM, 'theta_max': DEFAULT_THETA_MAX, 'mu': 0.8,
-              'controller': controller}
+              'controller': controller, 'adaptation': AdaptationConfig(),
+              'lqr_weights': (TUNED_Q, TUNED_R)}
     values.update(changes)
     return CommanderConfig(**values)
 

@@ -5,6 +5,7 @@ Recovery is the DESIGN.md 6 test on the ground truth; no timing assertions
 (simulated time only).
 """
 
+from hip_reflex.adaptation import AdaptationConfig
 from hip_reflex.control_defaults import IDENTIFIED
 from hip_reflex.evaluation import (controller_config, PAPER_SCENARIOS, recovery_time,
                                    run_episode, Scenario)
@@ -43,7 +44,11 @@ def test_closed_loop_reflex_recovers_every_paper_push(plant, name):
     assert result.recovered, f'{name}: not recovered in 3.5 s'
     assert result.events == 1
     assert 'PRIMITIVE' in result.modes and result.modes[-1] == 'STANDING'
-    assert result.mode_switches == 1  # one hand-over: no chattering between plan and LQR
+    # Cold start (no push seen yet): the LQR answers first while the torque gains are
+    # identified (at most cold_wait), then one primitive and one hand-over, no chatter.
+    first = result.modes.index('PRIMITIVE')
+    assert first * 0.001 <= AdaptationConfig().cold_wait + 1e-9
+    assert result.mode_switches == (2 if first else 1)
     assert np.max(np.abs(result.tau)) <= IDENTIFIED.tau_max + 1e-9
 
 
