@@ -73,6 +73,12 @@ primitive_generator:
       max_stages: 4            # primitives per push, then the LQR
       pitch_guard: 1.3         # [rad] brake fully beyond this (0.0: off)
       orbit_tail: true         # LQR on the deviation from the stable orbit after
+    adaptation:                # online torque-gain identification (reflex_node only)
+      enabled: true            # re-design the LQR, plan with the identified gains
+      model_tolerance: 0.05    # [-] no primitive while a gain is off lipfm.* by more
+      lag: 0.005               # [s] command-to-effect delay (actuator + sensing)
+      forget_time: 300.0       # [s] forgetting time constant
+      cold_wait: 0.1           # [s] first push: LQR until identified (0.0: no wait)
     best_effort_duration: 0.5  # [s] longest single bang for an unrecoverable push
     unrecoverable_exit_s: 0.01  # [m/s] best effort ends once |S| is below
 

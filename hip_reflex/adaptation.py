@@ -88,15 +88,17 @@ class AdaptationConfig:
         Largest relative departure of the identified ``a`` or ``c`` from the
         configured model for which primitives are still planned [-], > 0.
         Beyond it the time-optimal primitive, which amplifies a model error
-        like ``e^{omega T}``, is not trusted: the commander hands over to the
-        (re-designed) LQR and plans no primitive until the model is updated.
+        like ``e^{omega T}``, is not trusted: the commander's closed-loop
+        reflex hands over to the (re-designed) LQR and plans no primitive until
+        the model is updated (the open-loop and Pratt baselines are not gated).
     cold_samples : int
         While the identifier has fitted fewer windows than this in all (a cold
         start: no push seen yet), a push is first answered by the LQR, and the
-        primitive is planned from the state then, once ``cold_samples`` windows
-        of the push's own response are in or ``cold_wait`` has passed; 0: never
-        wait.  The first bangs of the primitive and of the saturated LQR push
-        the same way, and the wait lets the model gate act before the plan.
+        closed-loop reflex's primitive is planned from the state then, once
+        ``cold_samples`` windows of the push's own response are in or
+        ``cold_wait`` has passed; 0: never wait.  The first bangs of the
+        primitive and of the saturated LQR push the same way, and the wait
+        lets the model gate act before the plan.
     cold_wait : float
         Longest such wait [s], > 0.
 

@@ -74,6 +74,11 @@ _NO_FEEDBACK = HeightGains(0.0, 0.0)
 #: would cycle between plan and LQR when no plan can do better.
 _MAX_REENTRIES = 2
 
+#: Controllers with a closed-loop follower; only they wait for the identification
+#: at a cold start and yield to the LQR when the model is off (the open-loop and
+#: Pratt baselines play their primitive as in the paper).
+_FOLLOWERS = ('closed_loop', 'tracking', 'replan')
+
 
 class Mode(str, enum.Enum):
     """Who commands the hip torque in a tick."""
@@ -359,7 +364,7 @@ class Commander:
                 f'identified model off by {departure:.1%} (a x{ratios[0]:.3f}, '
                 f'c x{ratios[1]:.3f}) > model_tolerance {cfg.model_tolerance:.1%}')
         self._model_trusted = trusted
-        if not trusted and self._mode is Mode.PRIMITIVE:
+        if not trusted and self._mode is Mode.PRIMITIVE and self._follower is not None:
             self._primitive = None
             self._start = None
             self._follower = None
@@ -446,12 +451,13 @@ class Commander:
         if controller == 'lqr':
             self._reason = f'push (case {event.case}, S0 = {event.s0:.4g} m/s): LQR only'
             return
-        if not self._model_trusted:
+        closed = controller in _FOLLOWERS  # the paper's baselines plan as in the paper
+        if closed and not self._model_trusted:
             self._reason = (f'push (case {event.case}, S0 = {event.s0:.4g} m/s): '
                             f'{self._untrusted_reason}: LQR only')
             return
         ident = self._identifier
-        if (self._deferred is None and ident is not None
+        if (closed and self._deferred is None and ident is not None
                 and ident.samples < ident.config.cold_samples):
             self._deferred = (event, ident.samples)
             self._mode = Mode.STANDING
@@ -471,7 +477,7 @@ class Commander:
                 f'unrecoverable push: |S0| = {abs(event.s0):.4g} m/s >= Phi = '
                 f'{self._params.phi:.4g} m/s (case {event.case}); step required')
             return
-        if controller in ('closed_loop', 'tracking', 'replan'):
+        if closed:
             self._start_follower(event.stamp, event.initial,
                                  f'push (case {event.case}, S0 = {event.s0:.4g} m/s)')
             return

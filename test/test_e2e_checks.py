@@ -134,11 +134,21 @@ def check_closed_loop(episode):
     check_classification(episode)
     first = episode.disturbances[0]
     assert episode.plans, 'no primitive planned'
-    assert seconds(episode.plans[0].header.stamp) == pytest.approx(first['stamp [s]'],
-                                                                   abs=1e-9)
+    planned = seconds(episode.plans[0].header.stamp)
     sources = [t[1] for t in episode.ticks]
-    # Planned and commanded in the push tick (the first tick after the reset).
-    assert sources[0] == 'primitive'
+    adaptation = episode.config.commander.adaptation
+    if adaptation.enabled and adaptation.cold_samples:
+        # Cold start (the first push since start): the LQR answers until the push's
+        # response is identified, at most cold_wait; then the plan, from that tick's state.
+        assert first['stamp [s]'] - 1e-9 <= planned <= first['stamp [s]'] \
+            + adaptation.cold_wait + 1e-9
+        waited = [t[1] for t in episode.ticks if t[0] < planned - 1e-9]
+        assert set(waited) <= {'lqr'}
+        assert sources[len(waited)] == 'primitive'
+    else:
+        # Planned and commanded in the push tick (the first tick after the reset).
+        assert planned == pytest.approx(first['stamp [s]'], abs=1e-9)
+        assert sources[0] == 'primitive'
     hand_overs = sum(1 for a, b in zip(sources, sources[1:]) if (a, b) == ('primitive', 'lqr'))
     if not episode.fell:
         assert sources[-1] == 'lqr', 'the follower never handed over'

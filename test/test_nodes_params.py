@@ -177,7 +177,8 @@ def test_controller_is_validated_and_enabled_false_means_lqr(ros_context):
 
 
 def test_a_controller_change_takes_effect_between_pushes(ros_context):
-    reflex = controlled_reflex()
+    # The harness sets states (no response to the torque): identification off.
+    reflex = controlled_reflex(**{'adaptation.enabled': False})
     harness = Harness(reflex.parameters.config.model, reflex.nodes(),
                       lambda: reflex.sensor_input.estimator)
     try:
@@ -200,3 +201,99 @@ def test_a_controller_change_takes_effect_between_pushes(ros_context):
         harness.close()
         for node in reflex.nodes():
             node.destroy_node()
+
+
+# --------------------------------------------------------------------------- adaptation
+def feed_identifier(identifier, ratio_a, ratio_c):
+    """Give the identifier the response of a robot off by these ratios (test_adaptation)."""
+    from test_adaptation import A0, C0, plant_log, W0
+    for stamp, state, tau in plant_log(ratio_a * A0, ratio_c * C0, W0):
+        identifier.update(stamp + 100.0, state, tau)  # the harness then ticks at older stamps
+
+
+def test_composed_lqr_commands_with_the_gain_redesigned_for_the_identified_model(ros_context):
+    reflex = controlled_reflex()
+    harness = Harness(reflex.parameters.config.model, reflex.nodes(),
+                      lambda: reflex.sensor_input.estimator)
+    try:
+        harness.tick(0.0)
+        commander = reflex.generator._commander_for_tick()
+        assert commander.identifier is reflex.generator.identifier is not None
+        assert reflex.generator.adapted_gain() is None  # nothing identified yet
+        feed_identifier(commander.identifier, 1.04, 0.96)
+        commander._adapt()
+        gain = reflex.generator.adapted_gain()
+        assert gain is not None and commander.model_trusted
+        q, r = reflex.lqr.config.q, reflex.lqr.config.r
+        from hip_reflex.control_defaults import lqr_gain
+        assert gain == pytest.approx(lqr_gain(commander.params, q, r))
+        assert gain[0] != pytest.approx(reflex.lqr.config.gain[0], rel=1e-3)
+        out = harness.tick(0.005, x=0.002)
+        assert len(out) == 1
+        est = reflex.sensor_input.estimator.state
+        tau = -(gain[0] * est.x + gain[1] * est.x_dot + gain[2] * est.theta
+                + gain[3] * est.theta_dot)
+        assert -2.0 * out[0][0] == pytest.approx(tau, abs=1e-6)
+        diag_values = reflex.generator.diagnostics.values
+        assert 'identified_torque_gain_ratio' in diag_values
+    finally:
+        harness.close()
+        for node in reflex.nodes():
+            node.destroy_node()
+
+
+def test_model_off_closes_the_gate_with_a_warning_and_a_new_model_resets_it(ros_context):
+    from hip_reflex.nodes import diagnostics as diag
+    reflex = controlled_reflex()
+    harness = Harness(reflex.parameters.config.model, reflex.nodes(),
+                      lambda: reflex.sensor_input.estimator)
+    try:
+        harness.tick(0.0)
+        generator = reflex.generator
+        commander = generator._commander_for_tick()
+        feed_identifier(generator.identifier, 0.8, 1.0)
+        commander._adapt()  # what the Commander's tick does after a fitted window
+        harness.tick(0.005)
+        assert generator._commander_for_tick() is commander and not commander.model_trusted
+        assert generator.diagnostics.level == diag.WARN
+        assert 'primitives disabled' in generator.diagnostics.message
+        for k in range(2, 8):  # a push: the LQR alone answers it
+            harness.tick(k * 0.005, x=0.005, x_dot=0.2)
+        assert not harness.plans
+        # New lipfm values: the identification starts afresh (trusted again).
+        old = generator.identifier
+        assert generator.set_parameters([Parameter('lipfm.mass', value=25.0)])[0].successful
+        harness.tick(0.05)
+        assert generator.identifier is not old and generator.identifier.samples == 0
+        assert generator._commander_for_tick().model_trusted
+    finally:
+        harness.close()
+        for node in reflex.nodes():
+            node.destroy_node()
+
+
+@pytest.mark.parametrize('name, value', [('adaptation.model_tolerance', 0.0),
+                                         ('adaptation.lag', 0.05),
+                                         ('adaptation.forget_time', 0.1),
+                                         ('adaptation.cold_wait', -1.0)])
+def test_bad_adaptation_parameters_are_refused_naming_them(ros_context, name, value):
+    reflex = controlled_reflex()
+    try:
+        before = reflex.generator.config
+        result = reflex.generator.set_parameters([Parameter(name, value=value)])[0]
+        assert not result.successful and name in result.reason
+        assert reflex.generator.config is before
+    finally:
+        for node in reflex.nodes():
+            node.destroy_node()
+
+
+def test_standalone_generator_does_not_identify(ros_context):
+    from hip_reflex.nodes.generator_node import PrimitiveGenerator
+    node = PrimitiveGenerator(standalone=True)
+    try:
+        assert node.config.commander.adaptation.enabled  # the setting ...
+        commander = node._commander_for_tick()
+        assert commander.identifier is None and node.adapted_gain() is None  # ... is off
+    finally:
+        node.destroy_node()

@@ -46,7 +46,10 @@ def ros():
 #: covered by test_e2e_paper).
 NOMINAL_OPEN_LOOP = {'controller': 'open_loop', 'torque_headroom': 1.0, 'theta_max': 0.0,
                      'mu': 0.0, 'lipfm.mass': 21.8, 'lipfm.com_height': 0.4,
-                     'lipfm.inertia': 1.6, 'q': [400.0, 10.0, 20.0, 2.0], 'r': 0.05}
+                     'lipfm.inertia': 1.6, 'q': [400.0, 10.0, 20.0, 2.0], 'r': 0.05,
+                     # the harness's states are set, not the response to the torque:
+                     # nothing to identify (test_nodes_params covers the setting)
+                     'adaptation.enabled': False}
 
 
 def make(**overrides):

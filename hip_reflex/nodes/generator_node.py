@@ -27,6 +27,18 @@ commands.  The ``controller`` parameter (:data:`hip_reflex.replanner.CONTROLLERS
     No primitive: the LQR alone (pushes are still detected and reported).
     ``enabled: false`` is the same whatever ``controller`` says.
 
+Online identification (``adaptation.*``, :mod:`hip_reflex.adaptation`): the
+Commander fits the LIPFM torque gains ``a = 1/(m z0)`` and ``c = 1/J`` from the
+response to its own commands, re-designs the LQR (the LQR node's ``q``, ``r``)
+for them, plans the next primitive with them, and plans no primitive (the LQR
+alone, WARN) while they are off the configured ``lipfm.*`` model by more than
+``adaptation.model_tolerance``; the first push after start is answered by the
+LQR until its response has been identified (``adaptation.cold_wait`` at most).
+The identifier survives Commander rebuilds and is reset when ``lipfm.*`` or an
+``adaptation.*`` setting changes.  In ``reflex_node`` the LQR commands with the
+re-designed gain too; the standalone ``lqr_fallback`` keeps its configured gain,
+so standalone the identification is off.
+
 ``controller`` and the other settings may be changed at any time; a change
 takes effect between pushes (the new Commander is built when the running one
 is back to STANDING), never in the middle of a primitive.
@@ -42,10 +54,11 @@ for at most ``best_effort_duration``; an ERROR diagnostic 'step required'
 while it runs (WARN 'the last push required a step' after it).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import time
 from typing import Optional, Tuple
 
+from hip_reflex.adaptation import AdaptationConfig, TorqueGainIdentifier
 from hip_reflex.commander import Commander, CommanderConfig, Mode
 from hip_reflex.control_defaults import lqr_gain, TUNED_Q, TUNED_R
 from hip_reflex.detector import DisturbanceEvent
@@ -67,6 +80,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 CLOSED_LOOP = ('closed_loop', 'tracking', 'replan')
 _COMMANDING = (Mode.PRIMITIVE, Mode.UNRECOVERABLE)
 _DEFAULT_CLOSED = ClosedLoopConfig()
+_DEFAULT_ADAPTATION = AdaptationConfig()
 
 GENERATOR_SPECS = SHARED_SPECS + (
     ParamSpec('controller', 'closed_loop', 'Who follows a push: ' + ', '.join(CONTROLLERS)
@@ -100,6 +114,20 @@ GENERATOR_SPECS = SHARED_SPECS + (
     ParamSpec('closed_loop.orbit_tail', _DEFAULT_CLOSED.orbit_tail, 'After a hand-over the '
               'LQR acts on the deviation from the stable orbit (composed reflex_node only)',
               '-'),
+    ParamSpec('adaptation.enabled', True, 'Identify the torque gains online (reflex_node): '
+              're-design the LQR and plan with them, no primitive while they are off the '
+              'lipfm model; standalone nodes: off', '-'),
+    ParamSpec('adaptation.model_tolerance', _DEFAULT_ADAPTATION.model_tolerance, 'Largest '
+              'relative error of the identified gains for which primitives are planned',
+              '-', 1.0e-3, 1.0),
+    ParamSpec('adaptation.lag', _DEFAULT_ADAPTATION.lag, 'Delay from hip command to its '
+              'effect in the estimate (actuator plus sensing), at most 0.015 s', 's',
+              0.0, _DEFAULT_ADAPTATION.settle),
+    ParamSpec('adaptation.forget_time', _DEFAULT_ADAPTATION.forget_time, 'Time constant of '
+              'the forgetting of the identification', 's', 1.0, 1.0e6),
+    ParamSpec('adaptation.cold_wait', _DEFAULT_ADAPTATION.cold_wait, 'First push after '
+              'start: longest LQR-only wait for its response to be identified; 0: none', 's',
+              0.0, 1.0),
     ParamSpec('best_effort_duration', 0.5, 'Longest saturated single bang '
               'tau = sgn(S) tau_max sent for an unrecoverable push', 's', 0.0, 5.0),
     ParamSpec('unrecoverable_exit_s', 0.01, '|S| below which the best effort hands over '
@@ -172,6 +200,14 @@ def generator_config_from(values) -> GeneratorConfig:
             max_stages=int(values['closed_loop.max_stages']),
             pitch_guard=float(values['closed_loop.pitch_guard']),
             orbit_tail=bool(values['closed_loop.orbit_tail']))
+        cold_wait = float(values['adaptation.cold_wait'])
+        adaptation = AdaptationConfig(
+            enabled=bool(values['adaptation.enabled']),
+            model_tolerance=float(values['adaptation.model_tolerance']),
+            lag=float(values['adaptation.lag']),
+            forget_time=float(values['adaptation.forget_time']),
+            cold_wait=cold_wait if cold_wait > 0.0 else _DEFAULT_ADAPTATION.cold_wait,
+            cold_samples=_DEFAULT_ADAPTATION.cold_samples if cold_wait > 0.0 else 0)
         commander = CommanderConfig(
             lqr_gain=lqr_gain(shared.lipfm, TUNED_Q, TUNED_R),
             control_period=1.0 / shared.tick.control_rate,
@@ -180,7 +216,8 @@ def generator_config_from(values) -> GeneratorConfig:
             theta_max=float(values['theta_max']) or None, mu=float(values['mu']) or None,
             unrecoverable_exit_s=float(values['unrecoverable_exit_s']),
             height_gains=shared.height_gains,
-            controller=controller if enabled else 'lqr', closed_loop=closed)
+            controller=controller if enabled else 'lqr', closed_loop=closed,
+            adaptation=adaptation, lqr_weights=(TUNED_Q, TUNED_R))
     except ValueError as exc:
         raise ParameterRejected(f'closed_loop / commander settings: {exc}') from exc
     return GeneratorConfig(shared=shared, controller=commander.controller, enabled=enabled,
@@ -214,7 +251,8 @@ class PrimitiveGenerator(Node):
     lqr_gain : callable, optional
         ``lqr_gain() -> K`` of the LQR node (composed mode: the follower's
         feedback and the Commander's tail use the LQR node's K); default: the
-        tuned gain on the node's LIPFM.
+        tuned gain on the node's LIPFM.  Standalone the online identification
+        is off (the standalone LQR node could not follow its gain).
     **kwargs
         Passed to ``rclpy.node.Node``.
 
@@ -229,6 +267,12 @@ class PrimitiveGenerator(Node):
         self._plan_pub = self.create_publisher(JointTrajectory, '~/plan', LATCHED_QOS)
         self._active_pub = self.create_publisher(Bool, '~/active', LATCHED_QOS)
         self._lqr_gain = lqr_gain
+        self._lqr_weights = None
+        self._standalone = standalone
+        self._identifier = None
+        self._identifier_key = None
+        self._reported_windows = 0
+        self._trusted = True
         self._commander = None
         self._commander_key = None
         self._commanding = False
@@ -258,9 +302,28 @@ class PrimitiveGenerator(Node):
         """Return the Commander's mode of the last tick."""
         return Mode.STANDING if self._commander is None else self._commander.mode
 
-    def link_lqr_gain(self, lqr_gain) -> None:
-        """Use ``lqr_gain() -> K`` (the LQR node's gain) from the next Commander on."""
+    def link_lqr_gain(self, lqr_gain, lqr_weights=None) -> None:
+        """
+        Use the LQR node's gain ``lqr_gain() -> K`` from the next Commander on.
+
+        ``lqr_weights() -> (q, r)``: its weights, with which the Commander
+        re-designs the gain for the identified model (default: the tuned ones).
+        """
         self._lqr_gain = lqr_gain
+        self._lqr_weights = lqr_weights
+
+    def adapted_gain(self):
+        """Return the LQR gain re-designed for the identified model, or None (not adapting)."""
+        commander = self._commander
+        if commander is None or commander.identifier is None or \
+                commander.identifier.samples == 0:
+            return None
+        return commander.gain
+
+    @property
+    def identifier(self):
+        """Return the online torque-gain estimator (None: off)."""
+        return self._identifier
 
     def _on_config(self, config: GeneratorConfig) -> None:
         if self.sensor_input is not None:
@@ -273,14 +336,60 @@ class PrimitiveGenerator(Node):
         config = self.config
         gain = tuple(self._lqr_gain()) if self._lqr_gain is not None \
             else config.commander.lqr_gain
+        weights = config.commander.lqr_weights
+        if self._lqr_weights is not None:
+            q, r = self._lqr_weights()
+            weights = (tuple(q), r)
+        adaptation = config.commander.adaptation
+        if self._standalone and adaptation.enabled:
+            adaptation = replace(adaptation, enabled=False)
+        key = (config.shared.lipfm, adaptation)
+        if key != self._identifier_key:  # a new model or settings: identify afresh
+            self._identifier_key = key
+            self._identifier = TorqueGainIdentifier(config.shared.lipfm, adaptation) \
+                if adaptation.enabled else None
+            self._reported_windows = 0
         changed = self._commander_key is None or config is not self._commander_key[0] \
-            or gain != self._commander_key[1]
+            or (gain, weights, self._identifier) != self._commander_key[1:]
         if self._commander is None or (changed and self._commander.mode not in _COMMANDING):
-            cfg = CommanderConfig(**{**config.commander.__dict__, 'lqr_gain': gain})
-            self._commander = Commander(config.shared.model, cfg, config.shared.lipfm)
-            self._commander_key = (config, gain)
+            cfg = CommanderConfig(**{**config.commander.__dict__, 'lqr_gain': gain,
+                                     'lqr_weights': weights, 'adaptation': adaptation})
+            self._commander = Commander(config.shared.model, cfg, config.shared.lipfm,
+                                        identifier=self._identifier)
+            self._commander_key = (config, gain, weights, self._identifier)
             self._orbit = None
         return self._commander
+
+    def _report_identification(self, commander) -> None:
+        """Diagnostics of the online identification (when a window was fitted)."""
+        ident = commander.identifier
+        if ident is None or ident.samples == self._reported_windows:
+            return
+        self._reported_windows = ident.samples
+        ratio_a, ratio_c, ratio_w = ident.ratios
+        params = commander.params
+        self.diagnostics.update(identified_windows=ident.samples,
+                                identified_torque_gain_ratio=ratio_a,
+                                identified_pitch_gain_ratio=ratio_c,
+                                identified_omega2_ratio=ratio_w,
+                                identified_mass_kg=params.mass,
+                                identified_inertia_kg_m2=params.inertia,
+                                identified_model_trusted=commander.model_trusted,
+                                **{f'identified_K{i}': k for i, k in enumerate(commander.gain)})
+        if commander.model_trusted != self._trusted:
+            self._trusted = commander.model_trusted
+            if self._trusted:
+                self.get_logger().info('identified torque gains back within '
+                                       'adaptation.model_tolerance: primitives enabled')
+                if self.diagnostics.level == diag.WARN:
+                    self.diagnostics.set_level(diag.OK, 'standing: model within tolerance')
+            else:
+                why = (f'identified torque gains off the lipfm model (a x{ratio_a:.3f}, '
+                       f'c x{ratio_c:.3f}): primitives disabled, LQR only; re-identify '
+                       'the robot and set lipfm.*')
+                self.get_logger().warning(why)
+                self.diagnostics.count('model_gate_closed')
+                self.diagnostics.set_level(diag.WARN, why)
 
     def is_active(self, stamp: float) -> bool:
         """Return whether the generator commands the tick at ``stamp`` (after :meth:`step`)."""
@@ -328,6 +437,7 @@ class PrimitiveGenerator(Node):
         cmd = commander.tick(tick.stamp, tick.estimate, event)
         if event is not None:
             self._report_plan(report, cmd, (time.perf_counter() - started) * 1e6)
+        self._report_identification(commander)
         est = tick.estimate
         if cmd.mode is Mode.UNRECOVERABLE:
             if self._unrecoverable_since is None or event is not None:

@@ -138,6 +138,10 @@ class LqrFallback(Node):
         In-process ``reference(stamp) -> (x_ref, x_dot_ref) or None``: the
         stable-orbit reference of the tail after a closed-loop hand-over
         (composed mode; None: the plain LQR).
+    gain_source : callable, optional
+        In-process ``gain_source() -> K or None``: the gain re-designed for the
+        identified model (composed mode, the generator's online identification);
+        None or a None result: the configured gain.
     **kwargs
         Passed to ``rclpy.node.Node``.
 
@@ -146,6 +150,7 @@ class LqrFallback(Node):
     def __init__(self, standalone: bool = True,
                  primitive_active: Optional[Callable[[float], bool]] = None,
                  reference: Optional[Callable[[float], Optional[Tuple[float, float]]]] = None,
+                 gain_source: Optional[Callable[[], Optional[Tuple[float, ...]]]] = None,
                  **kwargs):
         super().__init__('lqr_fallback', **kwargs)
         self.diagnostics = diag.DiagnosticsReporter(self)
@@ -153,6 +158,7 @@ class LqrFallback(Node):
         self.command = CommandOutput(self, self.diagnostics)
         self._primitive_active = primitive_active or self._remote_primitive_active
         self._reference = reference
+        self._gain_source = gain_source
         self._remote_active = False
         self._remote_window = None  # (start, end) [s] of the last ~/plan
         self.stale = False
@@ -196,10 +202,12 @@ class LqrFallback(Node):
         config = self.config
         model = config.shared.model
         ref = None if self._reference is None else self._reference(tick.stamp)
+        gain = None if self._gain_source is None else self._gain_source()
+        gain = config.gain if gain is None else gain
         if ref is None:
-            tau = saturated_torque(config.gain, est, config.shared.lipfm.tau_max)
+            tau = saturated_torque(gain, est, config.shared.lipfm.tau_max)
         else:
-            tau = orbit_tail_torque(config.gain, est, ref, config.shared.lipfm.tau_max)
+            tau = orbit_tail_torque(gain, est, ref, config.shared.lipfm.tau_max)
         self.command.publish(efforts_for(model, tau, est, config.shared.height_gains), model)
         return True
 

@@ -11,7 +11,8 @@ this fixed order::
     lqr_fallback.step(tick)                         # commanded in tick k
     (then the non-critical outputs: ~/state)
 
-The LQR asks the generator in-process whether a primitive covers the tick, so
+The LQR asks the generator in-process whether a primitive covers the tick (and
+for the gain re-designed by its online identification), so
 exactly one effort command goes out per tick by construction (the
 single-commander rule), with no DDS hop between sensor and command.  The
 three nodes keep their own names, parameters, publishers and diagnostics.
@@ -47,8 +48,10 @@ class ReflexNode(Node):
         self.classifier = DisturbanceClassifier(standalone=False, **kwargs)
         self.generator = PrimitiveGenerator(standalone=False, **kwargs)
         self.lqr = LqrFallback(standalone=False, primitive_active=self.generator.is_active,
-                               reference=self.generator.lqr_reference, **kwargs)
-        self.generator.link_lqr_gain(lambda: self.lqr.config.gain)
+                               reference=self.generator.lqr_reference,
+                               gain_source=self.generator.adapted_gain, **kwargs)
+        self.generator.link_lqr_gain(lambda: self.lqr.config.gain,
+                                     lambda: (self.lqr.config.q, self.lqr.config.r))
         self.commands_per_tick_violations = 0
         #: Set to a list (or deque) to record ``(stamp, commander, efforts)`` per tick,
         #: commander ``'primitive'`` or ``'lqr'`` (for tests and tools; None: off).
