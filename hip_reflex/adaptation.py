@@ -86,7 +86,9 @@ class AdaptationConfig:
         >= 0.
     model_tolerance : float
         Largest relative departure of the identified ``a`` or ``c`` from the
-        configured model for which primitives are still planned [-], > 0.
+        configured model, beyond two standard errors of the estimate
+        (:attr:`TorqueGainIdentifier.confident_departure`), for which
+        primitives are still planned [-], > 0.
         Beyond it the time-optimal primitive, which amplifies a model error
         like ``e^{omega T}``, is not trusted: the commander's closed-loop
         reflex hands over to the (re-designed) LQR and plans no primitive until
@@ -116,7 +118,7 @@ class AdaptationConfig:
     bounds: Tuple[float, float] = (0.5, 2.0)
     min_change: float = 0.03  # [-]
     model_tolerance: float = 0.05  # [-]
-    cold_samples: int = 2
+    cold_samples: int = 3
     cold_wait: float = 0.1  # [s]
 
     def __post_init__(self):
@@ -185,10 +187,13 @@ class TorqueGainIdentifier:
         self._history = deque()  # (stamp, x, x_dot, theta_dot, tau) in stamp order
         # Forgetting sums of the normal equations: x channel [[tt, tx], [tx, xx]],
         # right-hand sides ty (torque * dx_dot), xy (int x * dx_dot); pitch ty_c.
-        self._sums = [0.0] * 6  # tt, tx, xx, ty, xy, ty_c
+        # ... and the sums of squares of the two left-hand sides (residuals).
+        self._sums = [0.0] * 8  # tt, tx, xx, ty, xy, ty_c, yy, yy_c
+        self._sigma = (math.inf, math.inf)  # standard errors of a, c
         self._last_sample = -math.inf
         self._last_stamp = None
         self.samples = 0
+        self._sigma = (math.inf, math.inf)
         self._a, self._c, self._w2 = self._p0
 
     @property
@@ -217,6 +222,30 @@ class TorqueGainIdentifier:
         """Return ``max(|a / a_nominal - 1|, |c / c_nominal - 1|)`` [-]."""
         ratio_a, ratio_c, _ = self.ratios
         return max(abs(ratio_a - 1.0), abs(ratio_c - 1.0))
+
+    @property
+    def standard_errors(self) -> Tuple[float, float]:
+        """
+        Return the standard errors of ``a / a_nominal`` and ``c / c_nominal`` [-].
+
+        ``s^2 [M^-1]_kk`` with ``s^2`` the residual variance of the fit (over
+        ``samples - 2`` and ``samples - 1`` degrees of freedom) and ``M`` its
+        normal matrix with the prior; ``inf`` before three windows.
+        """
+        return self._sigma
+
+    @property
+    def confident_departure(self) -> float:
+        """
+        Return how far ``a`` or ``c`` is off nominal beyond two standard errors [-].
+
+        ``max(|a / a0 - 1| - 2 sigma_a, |c / c0 - 1| - 2 sigma_c, 0)``: the
+        model gate uses this, so that the scatter of the first few windows
+        (a few per cent on the nominal robot with sensor noise) does not close it.
+        """
+        ratio_a, ratio_c, _ = self.ratios
+        sigma_a, sigma_c = self._sigma
+        return max(abs(ratio_a - 1.0) - 2.0 * sigma_a, abs(ratio_c - 1.0) - 2.0 * sigma_c, 0.0)
 
     @property
     def config(self) -> AdaptationConfig:
@@ -325,7 +354,8 @@ class TorqueGainIdentifier:
             decay = math.exp(-(stamp - self._last_sample) / cfg.forget_time)
             sums[:] = [v * decay for v in sums]
         for i, v in enumerate((r_tau * r_tau, r_tau * r_x, r_x * r_x, r_tau * dx_dot,
-                               r_x * dx_dot, -r_tau * dtheta_dot)):
+                               r_x * dx_dot, -r_tau * dtheta_dot, dx_dot * dx_dot,
+                               dtheta_dot * dtheta_dot)):
             sums[i] += v
         self._last_sample = stamp
         self.samples += 1
@@ -336,6 +366,15 @@ class TorqueGainIdentifier:
         a = (ty * xx - tx * xy) / det
         w2 = (tt * xy - tx * ty) / det
         c = (sums[5] + wt * c0) / (sums[0] + wt)
+        if self.samples >= 3:
+            # Residual sums of squares of the two fits (data part, unclamped estimates).
+            ssr_x = (sums[6] - 2.0 * (a * sums[3] + w2 * sums[4]) + a * a * sums[0]
+                     + 2.0 * a * w2 * sums[1] + w2 * w2 * sums[2])
+            ssr_c = sums[7] - 2.0 * c * sums[5] + c * c * sums[0]
+            var_x = max(ssr_x, 0.0) / (self.samples - 2)
+            var_c = max(ssr_c, 0.0) / (self.samples - 1)
+            self._sigma = (math.sqrt(var_x * xx / det) / a0,
+                           math.sqrt(var_c / (sums[0] + wt)) / c0)
         lo, hi = cfg.bounds
         self._a = min(max(a, lo * a0), hi * a0)
         self._c = min(max(c, lo * c0), hi * c0)

@@ -337,9 +337,10 @@ class Commander:
 
         Only a change of more than ``min_change`` in a gain is applied.  When
         the identified ``a`` or ``c`` is off the configured model by more than
-        ``model_tolerance``, a running primitive is dropped for the LQR and no
-        new one is planned (the time-optimal bangs amplify a model error; the
-        re-designed LQR does not need the model to be exact).
+        ``model_tolerance`` beyond two standard errors, a running primitive is
+        dropped for the LQR and no new one is planned (the time-optimal bangs
+        amplify a model error; the re-designed LQR does not need the model to
+        be exact).
         """
         ident = self._identifier
         cfg = ident.config
@@ -357,12 +358,14 @@ class Commander:
             # its plan model mid-primitive made it fall on the nominal robot
             # (docs/robustness.md); the next push plans with the new one.
             self._set_params(params)
-        departure = ident.departure
+        departure = ident.confident_departure
         trusted = departure <= cfg.model_tolerance
         if not trusted and self._model_trusted:
+            sigma_a, sigma_c = ident.standard_errors
             self._untrusted_reason = (
-                f'identified model off by {departure:.1%} (a x{ratios[0]:.3f}, '
-                f'c x{ratios[1]:.3f}) > model_tolerance {cfg.model_tolerance:.1%}')
+                f'identified model off by {ident.departure:.1%} (a x{ratios[0]:.3f} '
+                f'+- {sigma_a:.3f}, c x{ratios[1]:.3f} +- {sigma_c:.3f}; beyond 2 standard '
+                f'errors {departure:.1%}) > model_tolerance {cfg.model_tolerance:.1%}')
         self._model_trusted = trusted
         if not trusted and self._mode is Mode.PRIMITIVE and self._follower is not None:
             self._primitive = None

@@ -105,6 +105,34 @@ def test_noisy_gyro_still_identifies_the_pitch_gain():
     assert ident.ratios[1] == pytest.approx(1.25, rel=0.05)
 
 
+def test_standard_errors_measure_the_scatter_and_gate_only_beyond_it():
+    exact = identify(plant_log(1.2 * A0, 0.9 * C0, W0, lag_ticks=5),
+                     AdaptationConfig(prior_samples=1e-3))
+    sigma_a, sigma_c = exact.standard_errors
+    assert sigma_a < 1e-3 and sigma_c < 1e-3  # a perfect fit: no residual
+    assert exact.confident_departure == pytest.approx(exact.departure, abs=4e-3)
+    noisy = identify(plant_log(A0, 1.15 * C0, W0, gyro_noise=0.02),
+                     AdaptationConfig(prior_samples=1e-3))
+    sigma_c = noisy.standard_errors[1]
+    assert 1e-3 < sigma_c < 0.05
+    assert abs(noisy.ratios[1] - 1.15) < 3.0 * sigma_c + 0.01
+    assert noisy.confident_departure == pytest.approx(
+        max(abs(noisy.ratios[0] - 1) - 2 * noisy.standard_errors[0],
+            abs(noisy.ratios[1] - 1) - 2 * sigma_c, 0.0))
+
+
+def test_fewer_than_three_windows_never_close_the_gate():
+    config = AdaptationConfig()
+    ident = TorqueGainIdentifier(IDENTIFIED, config)
+    for stamp, state, tau in plant_log(0.6 * A0, 0.6 * C0, W0):
+        ident.update(stamp, state, tau)
+        if ident.samples == 2:
+            break
+    assert ident.samples == 2 and ident.departure > 0.1
+    assert ident.standard_errors == (math.inf, math.inf)
+    assert ident.confident_departure == 0.0
+
+
 def test_without_excitation_the_estimate_stays_nominal():
     ident = identify(plant_log(1.3 * A0, 1.3 * C0, W0, level=1.0))
     assert ident.samples == 0
