@@ -86,9 +86,7 @@ class AdaptationConfig:
         >= 0.
     model_tolerance : float
         Largest relative departure of the identified ``a`` or ``c`` from the
-        configured model, beyond two standard errors of the estimate
-        (:attr:`TorqueGainIdentifier.confident_departure`), for which
-        primitives are still planned [-], > 0.
+        configured model for which primitives are still planned [-], > 0.
         Beyond it the time-optimal primitive, which amplifies a model error
         like ``e^{omega T}``, is not trusted: the commander's closed-loop
         reflex hands over to the (re-designed) LQR and plans no primitive until
@@ -118,7 +116,7 @@ class AdaptationConfig:
     bounds: Tuple[float, float] = (0.5, 2.0)
     min_change: float = 0.03  # [-]
     model_tolerance: float = 0.05  # [-]
-    cold_samples: int = 3
+    cold_samples: int = 2
     cold_wait: float = 0.1  # [s]
 
     def __post_init__(self):
@@ -230,22 +228,12 @@ class TorqueGainIdentifier:
 
         ``s^2 [M^-1]_kk`` with ``s^2`` the residual variance of the fit (over
         ``samples - 2`` and ``samples - 1`` degrees of freedom) and ``M`` its
-        normal matrix with the prior; ``inf`` before three windows.
+        normal matrix with the prior; ``inf`` before three windows.  Reported
+        in the diagnostics; the model gate does not discount them (a gate on
+        the departure beyond two standard errors let more primitives run on
+        a robot whose model was off, and lost more of them: docs/robustness.md).
         """
         return self._sigma
-
-    @property
-    def confident_departure(self) -> float:
-        """
-        Return how far ``a`` or ``c`` is off nominal beyond two standard errors [-].
-
-        ``max(|a / a0 - 1| - 2 sigma_a, |c / c0 - 1| - 2 sigma_c, 0)``: the
-        model gate uses this, so that the scatter of the first few windows
-        (a few per cent on the nominal robot with sensor noise) does not close it.
-        """
-        ratio_a, ratio_c, _ = self.ratios
-        sigma_a, sigma_c = self._sigma
-        return max(abs(ratio_a - 1.0) - 2.0 * sigma_a, abs(ratio_c - 1.0) - 2.0 * sigma_c, 0.0)
 
     @property
     def config(self) -> AdaptationConfig:

@@ -287,6 +287,7 @@ class Commander:
         params = model.lipfm_params() if params is None else params
         self._tau_max = float(params.tau_max)
         self._gain = config.lqr_gain
+        self._configured = params
         self._set_params(params)
         if identifier is None and config.adaptation.enabled:
             identifier = TorqueGainIdentifier(params, config.adaptation)
@@ -333,39 +334,47 @@ class Commander:
 
     def _adapt(self):
         """
-        Use the identifier's model: re-design the LQR, re-plan with it, gate the primitive.
+        Act on the identified model: keep the configured one, or re-design the LQR and gate.
 
-        Only a change of more than ``min_change`` in a gain is applied.  When
-        the identified ``a`` or ``c`` is off the configured model by more than
-        ``model_tolerance`` beyond two standard errors, a running primitive is
-        dropped for the LQR and no new one is planned (the time-optimal bangs
-        amplify a model error; the re-designed LQR does not need the model to
-        be exact).
+        While the identified ``a`` and ``c`` are within ``model_tolerance`` of
+        the configured model, that model and the configured gain are used (the
+        estimate scatters by a few per cent on the nominal robot; following it
+        only detuned the LQR: docs/robustness.md).  Beyond it the LQR is
+        re-designed for the identified model (applied in steps of
+        ``min_change``), a running primitive is dropped for the LQR and no new
+        one is planned (the time-optimal bangs amplify a model error; the
+        re-designed LQR does not need the model to be exact).
         """
         ident = self._identifier
         cfg = ident.config
         ratios = ident.ratios
-        if max(abs(a / b - 1.0) for a, b in zip(ratios, self._used_ratios)) > cfg.min_change:
-            self._used_ratios = ratios
-            params = ident.params()
-            if self._config.lqr_weights is not None:
-                q, r = self._config.lqr_weights
-                try:
-                    self._gain = design_gain(params, q, r)
-                except ValueError:  # no stabilising design (cannot happen in the bounds)
-                    pass
+        trusted_now = ident.departure <= cfg.model_tolerance
+        target = (1.0, 1.0, 1.0) if trusted_now else ratios
+        if max(abs(a / b - 1.0) for a, b in zip(target, self._used_ratios)) > cfg.min_change \
+                or (trusted_now and self._used_ratios != target):
+            self._used_ratios = target
+            if trusted_now:
+                params, self._gain = self._configured, self._config.lqr_gain
+            else:
+                params = ident.params()
+                if self._config.lqr_weights is not None:
+                    q, r = self._config.lqr_weights
+                    try:
+                        self._gain = design_gain(params, q, r)
+                    except ValueError:  # no stabilising design (cannot happen in the bounds)
+                        pass
             # A running follower keeps the model it was started with: changing
             # its plan model mid-primitive made it fall on the nominal robot
             # (docs/robustness.md); the next push plans with the new one.
             self._set_params(params)
-        departure = ident.confident_departure
+        departure = ident.departure
         trusted = departure <= cfg.model_tolerance
         if not trusted and self._model_trusted:
             sigma_a, sigma_c = ident.standard_errors
             self._untrusted_reason = (
-                f'identified model off by {ident.departure:.1%} (a x{ratios[0]:.3f} '
-                f'+- {sigma_a:.3f}, c x{ratios[1]:.3f} +- {sigma_c:.3f}; beyond 2 standard '
-                f'errors {departure:.1%}) > model_tolerance {cfg.model_tolerance:.1%}')
+                f'identified model off by {departure:.1%} (a x{ratios[0]:.3f} +- {sigma_a:.3f}, '
+                f'c x{ratios[1]:.3f} +- {sigma_c:.3f}) > model_tolerance '
+                f'{cfg.model_tolerance:.1%}')
         self._model_trusted = trusted
         if not trusted and self._mode is Mode.PRIMITIVE and self._follower is not None:
             self._primitive = None

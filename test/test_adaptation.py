@@ -105,23 +105,19 @@ def test_noisy_gyro_still_identifies_the_pitch_gain():
     assert ident.ratios[1] == pytest.approx(1.25, rel=0.05)
 
 
-def test_standard_errors_measure_the_scatter_and_gate_only_beyond_it():
+def test_standard_errors_measure_the_scatter_of_the_fit():
     exact = identify(plant_log(1.2 * A0, 0.9 * C0, W0, lag_ticks=5),
                      AdaptationConfig(prior_samples=1e-3))
     sigma_a, sigma_c = exact.standard_errors
     assert sigma_a < 1e-3 and sigma_c < 1e-3  # a perfect fit: no residual
-    assert exact.confident_departure == pytest.approx(exact.departure, abs=4e-3)
     noisy = identify(plant_log(A0, 1.15 * C0, W0, gyro_noise=0.02),
                      AdaptationConfig(prior_samples=1e-3))
     sigma_c = noisy.standard_errors[1]
     assert 1e-3 < sigma_c < 0.05
     assert abs(noisy.ratios[1] - 1.15) < 3.0 * sigma_c + 0.01
-    assert noisy.confident_departure == pytest.approx(
-        max(abs(noisy.ratios[0] - 1) - 2 * noisy.standard_errors[0],
-            abs(noisy.ratios[1] - 1) - 2 * sigma_c, 0.0))
 
 
-def test_fewer_than_three_windows_never_close_the_gate():
+def test_no_standard_error_before_three_windows():
     config = AdaptationConfig()
     ident = TorqueGainIdentifier(IDENTIFIED, config)
     for stamp, state, tau in plant_log(0.6 * A0, 0.6 * C0, W0):
@@ -130,7 +126,6 @@ def test_fewer_than_three_windows_never_close_the_gate():
             break
     assert ident.samples == 2 and ident.departure > 0.1
     assert ident.standard_errors == (math.inf, math.inf)
-    assert ident.confident_departure == 0.0
 
 
 def test_without_excitation_the_estimate_stays_nominal():
@@ -239,18 +234,25 @@ def feed(commander, ratio_a, ratio_c, start=0.0):
     return start + log[-1][0]
 
 
-def test_commander_redesigns_the_lqr_for_the_identified_model():
+def test_commander_keeps_the_configured_model_within_the_tolerance():
     com = adaptive_commander()
-    assert com.gain == pytest.approx(tuned_gain())
-    feed(com, 1.06, 1.06)  # within the tolerance after the prior's pull: still trusted
+    feed(com, 1.03, 0.97)
+    assert com.identifier.samples > 0 and com.identifier.departure < 0.05
     assert com.model_trusted
-    used = 1.0 / (com.params.mass * com.params.com_height * A0), com.params.inertia ** -1 / C0
+    assert com.gain == tuned_gain() and com.params is IDENTIFIED
+
+
+def test_commander_redesigns_the_lqr_beyond_the_tolerance():
+    com = adaptive_commander()
+    feed(com, 1.25, 0.85)
+    assert not com.model_trusted
+    used = (1.0 / (com.params.mass * com.params.com_height * A0),
+            1.0 / (com.params.inertia * C0))
     # re-designed from the identified model (applied in min_change steps)
     assert used == pytest.approx(com.identifier.ratios[:2], abs=com.identifier.config.min_change)
-    assert used[0] > 1.0 + com.identifier.config.min_change
     expected = lqr_gain(com.params, TUNED_Q, TUNED_R)
     assert com.gain == pytest.approx(expected)
-    assert com.gain[0] != pytest.approx(tuned_gain()[0], rel=1e-3)
+    assert com.gain[0] != pytest.approx(tuned_gain()[0], rel=1e-2)
     tau = com.tick(10.0, estimate(10.0, x=0.001)).tau
     assert tau == pytest.approx(-expected[0] * 0.001)
 

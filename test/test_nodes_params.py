@@ -220,10 +220,10 @@ def test_composed_lqr_commands_with_the_gain_redesigned_for_the_identified_model
         commander = reflex.generator._commander_for_tick()
         assert commander.identifier is reflex.generator.identifier is not None
         assert reflex.generator.adapted_gain() is None  # nothing identified yet
-        feed_identifier(commander.identifier, 1.04, 0.96)
+        feed_identifier(commander.identifier, 1.25, 0.85)  # beyond the tolerance
         commander._adapt()
         gain = reflex.generator.adapted_gain()
-        assert gain is not None and commander.model_trusted
+        assert gain is not None and not commander.model_trusted
         q, r = reflex.lqr.config.q, reflex.lqr.config.r
         from hip_reflex.control_defaults import lqr_gain
         assert gain == pytest.approx(lqr_gain(commander.params, q, r))

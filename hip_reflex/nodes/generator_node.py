@@ -367,10 +367,13 @@ class PrimitiveGenerator(Node):
             return
         self._reported_windows = ident.samples
         ratio_a, ratio_c, ratio_w = ident.ratios
+        sigma_a, sigma_c = ident.standard_errors
         params = commander.params
         self.diagnostics.update(identified_windows=ident.samples,
                                 identified_torque_gain_ratio=ratio_a,
+                                identified_torque_gain_ratio_sigma=sigma_a,
                                 identified_pitch_gain_ratio=ratio_c,
+                                identified_pitch_gain_ratio_sigma=sigma_c,
                                 identified_omega2_ratio=ratio_w,
                                 identified_mass_kg=params.mass,
                                 identified_inertia_kg_m2=params.inertia,
