@@ -130,8 +130,8 @@ class CommanderConfig:
         off by default here (the nodes and :mod:`hip_reflex.evaluation` turn it on).
     lqr_weights : tuple (q, r) or None
         LQR weights (:func:`hip_reflex.control_defaults.lqr_gain`) with which
-        ``lqr_gain`` is re-designed for the identified model; None: the gain is
-        kept (the identified model is still used for planning and the gate).
+        ``lqr_gain`` is re-designed for an identified model that is off beyond
+        the tolerance; None: the gain is kept (the gate still acts).
 
     """
 
@@ -348,12 +348,13 @@ class Commander:
         ident = self._identifier
         cfg = ident.config
         ratios = ident.ratios
-        trusted_now = ident.departure <= cfg.model_tolerance
-        target = (1.0, 1.0, 1.0) if trusted_now else ratios
+        departure = ident.departure
+        trusted = departure <= cfg.model_tolerance
+        target = (1.0, 1.0, 1.0) if trusted else ratios
         if max(abs(a / b - 1.0) for a, b in zip(target, self._used_ratios)) > cfg.min_change \
-                or (trusted_now and self._used_ratios != target):
+                or (trusted and self._used_ratios != target):
             self._used_ratios = target
-            if trusted_now:
+            if trusted:
                 params, self._gain = self._configured, self._config.lqr_gain
             else:
                 params = ident.params()
@@ -367,8 +368,6 @@ class Commander:
             # its plan model mid-primitive made it fall on the nominal robot
             # (docs/robustness.md); the next push plans with the new one.
             self._set_params(params)
-        departure = ident.departure
-        trusted = departure <= cfg.model_tolerance
         if not trusted and self._model_trusted:
             sigma_a, sigma_c = ident.standard_errors
             self._untrusted_reason = (

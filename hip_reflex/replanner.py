@@ -189,21 +189,12 @@ class _Follower:
 
     def __init__(self, params: LipfmParams, plan_params: LipfmParams, gain, config,
                  theta_max=None, mu=None):
-        self._cfg = config
-        self._theta_max = theta_max
-        self._mu = mu
-        self._set_model(params, plan_params, gain)
-        self.primitive = None
-        self.start_stamp = None
-        self.replans = 0
-        self.stages = 0
-        self.reason = ''
-
-    def _set_model(self, params: LipfmParams, plan_params: LipfmParams, gain):
-        """Plan with ``params`` (budget ``plan_params``) and feed back with ``gain``."""
         self._params = params
         self._plan_params = plan_params
         self._gain = tuple(gain)
+        self._cfg = config
+        self._theta_max = theta_max
+        self._mu = mu
         self._tau_limit = float(params.tau_max)
         # Budgets from kappa tau_max up to tau_max: the most headroom the limits allow.
         kappa = plan_params.tau_max / params.tau_max
@@ -211,6 +202,11 @@ class _Follower:
                                      inertia=params.inertia, gravity=params.gravity,
                                      tau_max=params.tau_max * (kappa + (1.0 - kappa) * i / 3.0))
                          for i in range(4)] if kappa < 1.0 else [params]
+        self.primitive = None
+        self.start_stamp = None
+        self.replans = 0
+        self.stages = 0
+        self.reason = ''
 
     def _solve(self, state, best_effort=True, prefer=None):
         """
@@ -483,14 +479,13 @@ class TrackingFollower(_Follower):
 
     _name = 'tracking'
 
-    def _set_model(self, params, plan_params, gain):
-        """:meth:`_Follower._set_model`, and the tracking gain for ``params``."""
-        super()._set_model(params, plan_params, gain)
-        if self._cfg.tracking_q is None:
+    def __init__(self, params, plan_params, gain, config, theta_max=None, mu=None):
+        super().__init__(params, plan_params, gain, config, theta_max=theta_max, mu=mu)
+        if config.tracking_q is None:
             self._tracking_gain = self._gain
         else:
             from hip_reflex.control_defaults import lqr_gain
-            self._tracking_gain = lqr_gain(params, self._cfg.tracking_q, 1.0)
+            self._tracking_gain = lqr_gain(params, config.tracking_q, 1.0)
 
     def start(self, now, state, stage=1, gentle=False):
         """Plan the nominal from ``state`` at ``now`` (raises UnrecoverableDisturbance)."""
