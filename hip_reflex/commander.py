@@ -376,10 +376,7 @@ class Commander:
                 f'{cfg.model_tolerance:.1%}')
         self._model_trusted = trusted
         if not trusted and self._mode is Mode.PRIMITIVE and self._follower is not None:
-            self._primitive = None
-            self._start = None
-            self._follower = None
-            self._orbit = None
+            self._drop_plan()
             self._handed_over = True
             self._reentries = _MAX_REENTRIES
             self._mode = Mode.STANDING
@@ -472,10 +469,7 @@ class Commander:
                 and ident.samples < ident.config.cold_samples):
             self._deferred = (event, ident.samples)
             self._mode = Mode.STANDING
-            self._follower = None
-            self._primitive = None
-            self._start = None
-            self._orbit = None
+            self._drop_plan()
             self._reason = (f'push (case {event.case}, S0 = {event.s0:.4g} m/s): cold start, '
                             'LQR while the torque gains are identified')
             return
@@ -528,6 +522,13 @@ class Commander:
         phi = self._params.phi
         return replace(event, stamp=state.stamp, state=state, initial=initial, s0=s0,
                        recoverable=abs(s0) < phi, margin=1.0 - abs(s0) / phi)
+
+    def _drop_plan(self):
+        """Forget the running plan: primitive, its start, follower and orbit tail."""
+        self._primitive = None
+        self._start = None
+        self._follower = None
+        self._orbit = None
 
     def _enter_unrecoverable(self, reason):
         self._mode = Mode.UNRECOVERABLE
@@ -593,12 +594,9 @@ class Commander:
         age = None if state is None else now - state.oldest_stamp
         if age is None or age > cfg.sensor_timeout:
             self._mode = Mode.STALE
-            self._primitive = None
-            self._start = None
+            self._drop_plan()
             self._deferred = None
-            self._follower = None
             self._handed_over = False
-            self._orbit = None
             if age is None:
                 self._reason = 'no sensor data'
             else:
