@@ -492,6 +492,7 @@ class TrackingFollower(_Follower):
         self.primitive = self._solve_gentle(state) if gentle else self._solve(state)
         self.stages = stage
         self._guarded = False
+        self._braking = False
         self.start_stamp = float(now)
         self._nominal = tuple(float(v) for v in state)
         self._nominal_t = 0.0
@@ -524,6 +525,14 @@ class TrackingFollower(_Follower):
         if self.in_handover_box(state):
             self.reason = 'tracking: inside the hand-over box, LQR'
             return None
+        if self._braking:
+            # Latched pitch guard (hysteresis): brake fully until the trunk stops
+            # moving away from upright, then re-track once from there, instead of
+            # re-tracking every tick and switching between the nominal and the brake.
+            if state[2] * state[3] > 0.0:
+                self.reason = 'tracking: pitch guard, braking until the trunk stops'
+                return -math.copysign(self._tau_limit, state[3])
+            self._braking = False
         t = now - self.start_stamp
         ended = t + cfg.switch_advance >= self.primitive.T - cfg.handover_time
         if ended and cfg.track_tail > 0.0:
@@ -559,4 +568,5 @@ class TrackingFollower(_Follower):
         guarded = self._pitch_guard(state, tau)
         if guarded != tau:
             self._guarded = True
+            self._braking = True
         return guarded

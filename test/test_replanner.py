@@ -112,6 +112,25 @@ def test_pitch_guard_brakes_fully_near_the_limit():
     assert follower._pitch_guard((0.0, 0.0, 1.2, -1.5), 5.0) == 5.0  # already returning
 
 
+def test_pitch_guard_latches_until_the_trunk_stops_then_retracks_once():
+    follower = TrackingFollower(PARAMS, PLAN, GAIN, ClosedLoopConfig(pitch_guard=1.25))
+    follower.start(0.0, (0.0, 0.05, 1.0, 0.5))
+    # 1.2 rad moving on at 1.5 rad/s: the guard brakes fully ...
+    state = (0.0, 0.05, 1.2, 1.5)
+    assert follower.torque(0.01, state, DT) == -PARAMS.tau_max
+    replans = follower.replans
+    # ... and keeps braking, without a new nominal, while the trunk still moves away,
+    # even where a fresh plan would not brake (no switching between plan and brake).
+    for k, (theta, rate) in enumerate([(1.21, 1.2), (1.22, 0.6), (1.225, 0.05)]):
+        assert follower.torque(0.011 + k * DT, (0.0, 0.05, theta, rate), DT) == -PARAMS.tau_max
+        assert 'braking until the trunk stops' in follower.reason
+    assert follower.replans == replans
+    # The trunk turned: one fresh nominal from here, its torque (no longer the latch).
+    follower.torque(0.02, (0.0, 0.05, 1.225, -0.05), DT)
+    assert follower.replans == replans + 1
+    assert 'braking until' not in follower.reason
+
+
 def test_tuned_gain_equals_the_lqr_module_for_diagonal_weights():
     from hip_reflex.control_defaults import lqr_gain, TUNED_Q, TUNED_R
     from hip_reflex.lqr import design_lqr
