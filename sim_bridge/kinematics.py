@@ -132,7 +132,9 @@ def solve_posture(cfg: SimConfig, x: float = 0.0, theta: float = 0.0,
     guess = np.array([foot_x + x, cfg.com_height, -half - theta, 2.0 * half])
     sol, info, ier, msg = fsolve(residual, guess, full_output=True, xtol=1e-13)
     q = full(sol)
-    if ier != 1 or np.max(np.abs(residual(sol))) > 1e-9 or not 0.0 < sol[3] < np.pi:
+    # Judged by the residual, not by fsolve's step-size flag: with xtol = 1e-13
+    # it can report "not making good progress" (ier 5) at a residual of 1e-17.
+    if np.max(np.abs(residual(sol))) > 1e-9 or not 0.0 < sol[3] < np.pi:
         raise KinematicsError(
             f'no standing posture for x={x!r}, theta={theta!r}: {msg.strip()}')
     return q

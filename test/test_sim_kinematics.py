@@ -90,3 +90,10 @@ def test_unreachable_posture_raises_by_name():
         kinematics.solve_posture(CFG, x=0.6)
     with pytest.raises(kinematics.KinematicsError, match='theta'):
         kinematics.solve_posture(CFG, theta=math.nan)
+
+
+def test_posture_found_where_fsolve_reports_slow_progress():
+    # fsolve stops with ier 5 ("not making good progress") here, at a residual of 1e-17.
+    q = kinematics.solve_posture(CFG, x=0.006748578299078725, theta=0.0, foot_x=0.0)
+    np.testing.assert_allclose(kinematics.com_position(CFG, q),
+                               [0.006748578299078725, CFG.com_height], atol=1e-9)
