@@ -10,7 +10,7 @@ two gains::
 An error of +-20 % in the robot's mass, CoM height or trunk inertia moves
 ``a`` and ``c`` (in the estimator's coordinates: a CoM-height error also
 scales the estimated ``x``), and the tuned LQR, fixed on the nominal gains, is
-then linearly unstable for about 5 % of such robots (docs/robustness.md).  A
+then linearly unstable for about 6 % of such robots (docs/robustness.md).  A
 fixed gain cannot cover the whole range; the gains themselves can be measured.
 
 :class:`TorqueGainIdentifier` fits ``a`` and ``c`` by least squares from the
