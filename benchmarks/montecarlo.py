@@ -268,6 +268,17 @@ def markdown(out):
     return '\n'.join(lines) + '\n'
 
 
+def write_outputs(args, text, payload=None, **json_options):
+    """Print ``text``; write it to ``--markdown`` and ``payload`` to ``--json`` if given."""
+    print(text)
+    if args.markdown:
+        with open(args.markdown, 'w') as handle:
+            handle.write(text)
+    if args.json and payload is not None:
+        with open(args.json, 'w') as handle:
+            json.dump(payload, handle, indent=1, **json_options)
+
+
 def main():
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
@@ -294,11 +305,7 @@ def main():
             {tuple(int(v) for v in key.split(',')): r for key, r in out['draws'].items()},
             out['fractions'], out['limit'], out['n'])
         out['targets'] = targets(out['table'])
-        text = markdown(out)
-        print(text)
-        if args.markdown:
-            with open(args.markdown, 'w') as handle:
-                handle.write(text)
+        write_outputs(args, markdown(out))
         return
     n = 6 if args.quick else args.n
     start = time.time()
@@ -307,17 +314,11 @@ def main():
     print(f'fault-free limit of the closed-loop reflex: x_dot0 = {limit:.4f} m/s', flush=True)
     if args.breakdown is not None:
         rows = breakdown(limit, args.breakdown, n, args.seed, args.workers)
-        text = breakdown_markdown(rows, limit, args.breakdown, args.seed)
-        print(text)
-        if args.markdown:
-            with open(args.markdown, 'w') as handle:
-                handle.write(text)
-        if args.json:
-            with open(args.json, 'w') as handle:
-                json.dump({'title': 'Robustness Monte Carlo: one fault group at a time',
-                           'cpu': cpu_model(), 'limit': limit, 'fraction': args.breakdown,
-                           'n': n, 'seed': args.seed, 'seconds': time.time() - start,
-                           'table': rows}, handle, indent=1)
+        write_outputs(args, breakdown_markdown(rows, limit, args.breakdown, args.seed),
+                      {'title': 'Robustness Monte Carlo: one fault group at a time',
+                       'cpu': cpu_model(), 'limit': limit, 'fraction': args.breakdown,
+                       'n': n, 'seed': args.seed, 'seconds': time.time() - start,
+                       'table': rows})
         return
     faults = FaultConfig()
     if args.no_model_error:
@@ -342,14 +343,7 @@ def main():
            'draws': {f'{i},{k}': {c: list(v) for c, v in r.items()}
                      for (i, k), r in sorted(results.items())}}
     out['targets'] = targets(table)
-    text = markdown(out)
-    print(text)
-    if args.markdown:
-        with open(args.markdown, 'w') as handle:
-            handle.write(text)
-    if args.json:
-        with open(args.json, 'w') as handle:
-            json.dump(out, handle, indent=1, default=lambda v: None if v is None else str(v))
+    write_outputs(args, markdown(out), out, default=lambda v: None if v is None else str(v))
     if not all(math.isfinite(r['rate']) for r in table):  # pragma: no cover - defensive
         raise SystemExit('non-finite rate')
 

@@ -10,6 +10,7 @@ tuned LQR); ``controller`` is validated and a change waits for the end of the
 running primitive.
 """
 
+from contextlib import contextmanager
 from pathlib import Path
 
 from hip_reflex.control_defaults import IDENTIFIED, TUNED_Q, TUNED_R
@@ -120,6 +121,20 @@ def controlled_reflex(**overrides):
     return ReflexNode(parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
 
 
+@contextmanager
+def reflex_rig(**overrides):
+    """Yield ``(reflex, harness)``: a controlled ReflexNode fed by a Harness; both torn down."""
+    reflex = controlled_reflex(**overrides)
+    harness = Harness(reflex.parameters.config.model, reflex.nodes(),
+                      lambda: reflex.sensor_input.estimator)
+    try:
+        yield reflex, harness
+    finally:
+        harness.close()
+        for node in reflex.nodes():
+            node.destroy_node()
+
+
 @pytest.fixture
 def ros_context():
     rclpy.init()
@@ -178,10 +193,7 @@ def test_controller_is_validated_and_enabled_false_means_lqr(ros_context):
 
 def test_a_controller_change_takes_effect_between_pushes(ros_context):
     # The harness sets states (no response to the torque): identification off.
-    reflex = controlled_reflex(**{'adaptation.enabled': False})
-    harness = Harness(reflex.parameters.config.model, reflex.nodes(),
-                      lambda: reflex.sensor_input.estimator)
-    try:
+    with reflex_rig(**{'adaptation.enabled': False}) as (reflex, harness):
         reflex.tick_log = []
         for k in range(3):
             harness.tick(k * 0.005)
@@ -197,10 +209,6 @@ def test_a_controller_change_takes_effect_between_pushes(ros_context):
         assert reflex.tick_log[-1][1] == 'lqr'
         assert reflex.generator._commander._config.controller == 'lqr'  # rebuilt
         assert reflex.commands_per_tick_violations == 0
-    finally:
-        harness.close()
-        for node in reflex.nodes():
-            node.destroy_node()
 
 
 # --------------------------------------------------------------------------- adaptation
@@ -212,10 +220,7 @@ def feed_identifier(identifier, ratio_a, ratio_c):
 
 
 def test_composed_lqr_commands_with_the_gain_redesigned_for_the_identified_model(ros_context):
-    reflex = controlled_reflex()
-    harness = Harness(reflex.parameters.config.model, reflex.nodes(),
-                      lambda: reflex.sensor_input.estimator)
-    try:
+    with reflex_rig() as (reflex, harness):
         harness.tick(0.0)
         commander = reflex.generator._commander_for_tick()
         assert commander.identifier is reflex.generator.identifier is not None
@@ -236,18 +241,11 @@ def test_composed_lqr_commands_with_the_gain_redesigned_for_the_identified_model
         assert -2.0 * out[0][0] == pytest.approx(tau, abs=1e-6)
         diag_values = reflex.generator.diagnostics.values
         assert 'identified_torque_gain_ratio' in diag_values
-    finally:
-        harness.close()
-        for node in reflex.nodes():
-            node.destroy_node()
 
 
 def test_model_off_closes_the_gate_with_a_warning_and_a_new_model_resets_it(ros_context):
     from hip_reflex.nodes import diagnostics as diag
-    reflex = controlled_reflex()
-    harness = Harness(reflex.parameters.config.model, reflex.nodes(),
-                      lambda: reflex.sensor_input.estimator)
-    try:
+    with reflex_rig() as (reflex, harness):
         harness.tick(0.0)
         generator = reflex.generator
         commander = generator._commander_for_tick()
@@ -266,10 +264,6 @@ def test_model_off_closes_the_gate_with_a_warning_and_a_new_model_resets_it(ros_
         harness.tick(0.05)
         assert generator.identifier is not old and generator.identifier.samples == 0
         assert generator._commander_for_tick().model_trusted
-    finally:
-        harness.close()
-        for node in reflex.nodes():
-            node.destroy_node()
 
 
 @pytest.mark.parametrize('name, value', [('adaptation.model_tolerance', 0.0),
