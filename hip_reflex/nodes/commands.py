@@ -103,6 +103,11 @@ class CommandOutput:
         """Return how many subscriptions the command publisher is matched with."""
         return self._publisher.get_subscription_count()
 
+    def wait_delivered(self, timeout: float) -> bool:
+        """Wait up to ``timeout`` [s] until every reliable subscriber acknowledged the commands."""
+        from rclpy.duration import Duration
+        return self._publisher.wait_for_all_acked(Duration(nanoseconds=int(timeout * 1e9)))
+
     def publish(self, efforts: Sequence[float], model: RobotModel) -> List[float]:
         """Guard and publish; return what was sent."""
         safe, nonfinite, clamped = guard_efforts(efforts, joint_limits(model))

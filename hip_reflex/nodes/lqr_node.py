@@ -219,6 +219,21 @@ class LqrFallback(Node):
         model = self.config.shared.model
         self.command.publish(safe_efforts(model, self._last_estimate), model)
 
+    def on_shutdown(self) -> None:
+        """
+        Send one final safe command: the process stops (SIGINT, SIGTERM).
+
+        Hips 0 N m, knees the gravity feed-forward on the last estimate (the
+        STALE command of :mod:`hip_reflex.nodes.safe_command`), and wait up to
+        0.5 s until the robot's effort controller acknowledged it.  A
+        ros2_control forward command controller keeps applying the last
+        command it got, so the robot's controller needs a command timeout of
+        its own for the case the reflex dies without a word (docs/nodes.md).
+        """
+        self.send_safe_command()
+        if not self.command.wait_delivered(0.5):
+            self.get_logger().warning('final safe command not acknowledged within 0.5 s')
+
     def on_stale(self, silent: float) -> None:
         """Sensors silent: send the safe command, report STALE."""
         self.send_safe_command()
