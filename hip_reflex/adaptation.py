@@ -86,7 +86,8 @@ class AdaptationConfig:
         >= 0.
     model_tolerance : float
         Largest relative departure of the identified ``a`` or ``c`` from the
-        configured model for which primitives are still planned [-], > 0.
+        configured model for which primitives are still planned [-], > 0
+        (judged on :attr:`TorqueGainIdentifier.significant_departure`).
         Beyond it the time-optimal primitive, which amplifies a model error
         like ``e^{omega T}``, is not trusted: the commander's closed-loop
         reflex hands over to the (re-designed) LQR and plans no primitive until
@@ -101,6 +102,17 @@ class AdaptationConfig:
         lets the model gate act before the plan.
     cold_wait : float
         Longest such wait [s], > 0.
+    min_excitation : float
+        Information the data must hold before the model may be judged off,
+        in windows of full torque (``sum r_tau^2 / (tau_max W)^2``) [-], >= 0:
+        a few windows of a standing robot's small torques are no evidence.
+    significance : float
+        Standard errors by which a departure must exceed ``model_tolerance``
+        to count [-], >= 0.
+    height_band : float
+        Windows are fitted only while the estimated CoM height is within this
+        of the robot's standing height [m], > 0: a robot settling or sagging
+        (at start-up, after a fall) is not the LIPFM of the gains.
 
     """
 
@@ -116,19 +128,22 @@ class AdaptationConfig:
     bounds: Tuple[float, float] = (0.5, 2.0)
     min_change: float = 0.03  # [-]
     model_tolerance: float = 0.05  # [-]
-    cold_samples: int = 2
+    cold_samples: int = 4
     cold_wait: float = 0.1  # [s]
+    min_excitation: float = 3.0  # [-] windows of full torque
+    significance: float = 2.0  # [-] standard errors
+    height_band: float = 0.02  # [m]
 
     def __post_init__(self):
         if not isinstance(self.enabled, bool):
             raise InvalidParameter(f'AdaptationConfig.enabled must be a bool, '
                                    f'got {self.enabled!r}')
         for name in ('window', 'constancy', 'min_torque', 'prior_samples', 'prior_offset',
-                     'forget_time', 'model_tolerance', 'cold_wait'):
+                     'forget_time', 'model_tolerance', 'cold_wait', 'height_band'):
             object.__setattr__(self, name, _checks.real(f'AdaptationConfig.{name}',
                                                         getattr(self, name), InvalidParameter,
                                                         positive=True))
-        for name in ('settle', 'lag', 'min_change'):
+        for name in ('settle', 'lag', 'min_change', 'min_excitation', 'significance'):
             object.__setattr__(self, name, _checks.real(f'AdaptationConfig.{name}',
                                                         getattr(self, name), InvalidParameter,
                                                         nonnegative=True))
@@ -222,16 +237,44 @@ class TorqueGainIdentifier:
         return max(abs(ratio_a - 1.0), abs(ratio_c - 1.0))
 
     @property
+    def excitation(self) -> float:
+        """
+        Return the information in the fitted windows, in windows of full torque [-].
+
+        ``sum r_tau^2 / (tau_max W)^2`` over the data (with forgetting, without
+        the prior): a push answered at full torque adds about one per window.
+        """
+        return self._sums[0] / self._w0[0] * self._cfg.prior_samples
+
+    @property
+    def significant_departure(self) -> float:
+        """
+        Return the departure that counts as evidence of a wrong model [-].
+
+        ``max_k (|r_k - 1| - z sigma_k)`` over ``a`` and ``c`` (``r_k`` the
+        ratio to the nominal gain, ``sigma_k`` its standard error, ``z`` the
+        ``significance``), and 0 while :attr:`excitation` is below
+        ``min_excitation``: the model is judged off only on enough excitation
+        and a departure that its scatter does not explain.
+        """
+        cfg = self._cfg
+        if self.samples < 3 or self.excitation < cfg.min_excitation:
+            return 0.0
+        ratio_a, ratio_c, _ = self.ratios
+        sigma_a, sigma_c = self._sigma
+        return max(0.0, abs(ratio_a - 1.0) - cfg.significance * sigma_a,
+                   abs(ratio_c - 1.0) - cfg.significance * sigma_c)
+
+    @property
     def standard_errors(self) -> Tuple[float, float]:
         """
         Return the standard errors of ``a / a_nominal`` and ``c / c_nominal`` [-].
 
         ``s^2 [M^-1]_kk`` with ``s^2`` the residual variance of the fit (over
         ``samples - 2`` and ``samples - 1`` degrees of freedom) and ``M`` its
-        normal matrix with the prior; ``inf`` before three windows.  Reported
-        in the diagnostics; the model gate does not discount them (a gate on
-        the departure beyond two standard errors let more primitives run on
-        a robot whose model was off, and lost more of them: docs/robustness.md).
+        normal matrix with the prior; ``inf`` before three windows.  The
+        model gate discounts ``significance`` of them
+        (:attr:`significant_departure`).
         """
         return self._sigma
 
@@ -320,7 +363,10 @@ class TorqueGainIdentifier:
                 or stamp - self._last_sample < 0.5 * cfg.window):
             return False  # too little history, or half-overlapping the last window
         taus = [h[4] for h in hist]
-        if max(taus) - min(taus) > cfg.constancy:
+        top, bottom = max(taus), min(taus)
+        if top - bottom > cfg.constancy or max(top, -bottom) < cfg.min_torque:
+            # Not steady, or |tau| < min_torque throughout (the held-command integral
+            # then cannot reach min_torque x width): no window (cheap test first).
             return False
         start, area, impulse = self._window(stamp)
         width = stamp - start[0]

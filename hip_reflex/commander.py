@@ -349,7 +349,7 @@ class Commander:
         cfg = ident.config
         ratios = ident.ratios
         departure = ident.departure
-        trusted = departure <= cfg.model_tolerance
+        trusted = ident.significant_departure <= cfg.model_tolerance
         target = (1.0, 1.0, 1.0) if trusted else ratios
         if max(abs(a / b - 1.0) for a, b in zip(target, self._used_ratios)) > cfg.min_change \
                 or (trusted and self._used_ratios != target):
@@ -575,7 +575,8 @@ class Commander:
         cmd = self._tick(now, state, event)
         ident = self._identifier
         if (ident is not None and cmd.mode is not Mode.STALE and state is not None
-                and self._finite(state)):
+                and self._finite(state)
+                and abs(state.z - self._model.com_height) <= ident.config.height_band):
             if ident.update(state.stamp, (state.x, state.x_dot, state.theta, state.theta_dot),
                             cmd.tau):
                 self._adapt()

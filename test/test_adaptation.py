@@ -332,3 +332,44 @@ def test_commander_config_refuses_bad_adaptation_settings():
         AdaptationConfig(cold_samples=-1)
     with pytest.raises(TypeError, match='identifier'):
         Commander(MODEL, CommanderConfig(lqr_gain=tuned_gain()), IDENTIFIED, identifier=3)
+
+
+def test_too_little_excitation_is_no_evidence_of_a_wrong_model():
+    # A robot 30 % off in both gains, seen through one short bang only: a few
+    # windows, far below min_excitation windows of full torque.
+    log = plant_log(1.3 * A0, 1.3 * C0, W0, seconds=0.12, level=12.0)
+    ident = identify(log)
+    assert 3 <= ident.samples and ident.excitation < ident.config.min_excitation
+    assert ident.departure > 0.05  # the estimate did move ...
+    assert ident.significant_departure == 0.0  # ... but is not yet evidence
+    # The excitation rule alone holds it (no discount for the scatter) ...
+    assert identify(log, AdaptationConfig(significance=0.0)).significant_departure == 0.0
+    # ... and without either rule this would count as a wrong model.
+    strict = identify(log, AdaptationConfig(min_excitation=0.0, significance=0.0))
+    assert strict.significant_departure == pytest.approx(strict.departure)
+    assert strict.departure > 0.05
+
+
+def test_a_departure_within_its_scatter_is_not_significant():
+    ident = identify(plant_log(1.2 * A0, C0, W0))
+    assert ident.excitation >= ident.config.min_excitation
+    ratio_a = ident.ratios[0]
+    sigma_a = ident.standard_errors[0]
+    expected = max(0.0, abs(ratio_a - 1.0) - 2.0 * sigma_a, abs(ident.ratios[1] - 1.0)
+                   - 2.0 * ident.standard_errors[1])
+    assert ident.significant_departure == pytest.approx(expected)
+    assert ident.significant_departure > 0.05  # 20 % off: well beyond the scatter
+    lenient = identify(plant_log(1.2 * A0, C0, W0), AdaptationConfig(significance=1e3))
+    assert lenient.significant_departure == 0.0
+
+
+def test_the_gate_ignores_windows_away_from_the_standing_height():
+    com = adaptive_commander()
+    low = MODEL.com_height - 2.0 * com.identifier.config.height_band
+    for k in range(400):  # a sagging robot under full torque: never fitted
+        t = k * DT
+        state = EstimatedState(stamp=t, x=0.0, x_dot=0.0, theta=0.0, theta_dot=0.0, z=low,
+                               z_dot=0.0, q_hip=Q_HIP, q_knee=Q_KNEE, joint_stamp=t,
+                               imu_stamp=t)
+        com.tick(t, state)
+    assert com.identifier.samples == 0 and com.model_trusted
