@@ -354,6 +354,10 @@ class BridgeHealth:
         /push and impulse messages rejected since start.
     last_disturbance_rejection : str
         Reason of the latest one ('' if none).
+    runaways : int
+        Simulation blow-ups (non-finite or runaway state) caught and reset.
+    last_runaway : str
+        What the latest one was ('' if none).
 
     """
 
@@ -371,6 +375,8 @@ class BridgeHealth:
     dropped_steps: int = 0
     rejected_disturbances: int = 0
     last_disturbance_rejection: str = ''
+    runaways: int = 0
+    last_runaway: str = ''
 
 
 #: Realtime mode warns below this fraction of the target real-time factor.
@@ -385,22 +391,30 @@ def bridge_statuses(health: BridgeHealth, hardware_id: str = 'pybullet_sea_biped
     factor is below ``SLOW_FRACTION`` of the target; *commands* ERROR when
     commands were rejected since the last report, else WARN when the efforts
     are zero because no command arrived or the last one timed out, else OK;
-    *robot* ERROR when fallen, else OK.
+    *robot* ERROR when fallen, else OK; *simulation* ERROR when a runaway
+    (a numerical blow-up, reset to standing) has been caught.
     """
     rtf = health.real_time_factor
     slow = (health.mode == 'realtime' and rtf is not None
             and rtf < SLOW_FRACTION * health.target_real_time_factor)
     rtf_text = 'n/a' if rtf is None else f'{rtf:.3g}'
+    if health.runaways:
+        sim_level = DiagnosticStatus.ERROR
+        sim_text = (f'simulation runaway caught {health.runaways} time(s), robot reset: '
+                    f'{health.last_runaway}')
+    else:
+        sim_level = DiagnosticStatus.WARN if slow else DiagnosticStatus.OK
+        sim_text = (f'{health.mode}, real-time factor {rtf_text}'
+                    + (' (slower than the target)' if slow else ''))
     simulation = diagnostic_status(
-        'sim_bridge: simulation', DiagnosticStatus.WARN if slow else DiagnosticStatus.OK,
-        f'{health.mode}, real-time factor {rtf_text}'
-        + (' (slower than the target)' if slow else ''),
+        'sim_bridge: simulation', sim_level, sim_text,
         {'mode': health.mode, 'real_time_factor': rtf,
          'target_real_time_factor': health.target_real_time_factor,
          'sim_time': health.sim_time, 'lockstep_timeouts': health.lockstep_timeouts,
          'dropped_steps': health.dropped_steps,
          'rejected_disturbances': health.rejected_disturbances,
-         'last_disturbance_rejection': health.last_disturbance_rejection or 'none'},
+         'last_disturbance_rejection': health.last_disturbance_rejection or 'none',
+         'runaways': health.runaways, 'last_runaway': health.last_runaway or 'none'},
         hardware_id)
 
     cmd = health.command

@@ -10,6 +10,7 @@ topic                           type                           direction
 ``/imu/data``                   sensor_msgs/Imu                out, every control period
 ``/clock``                      rosgraph_msgs/Clock            out, every control period
 ``/sim_bridge/ground_truth``    nav_msgs/Odometry              out, every control period
+``/sim_bridge/foot``            geometry_msgs/PointStamped     out, every period (if heard)
 ``/diagnostics``                diagnostic_msgs/DiagnosticArray out, ``diagnostics_period``
 ``/effort_controller/commands`` std_msgs/Float64MultiArray     in, ``data[i]`` -> joints[i]
 ``/push``                       geometry_msgs/WrenchStamped    in, for ``push_duration``
@@ -60,23 +61,19 @@ Everything that is not ROS lives in :mod:`sim_bridge.plant` (the robot),
 
 from dataclasses import replace
 import re
-import signal
 import sys
 import time
 from typing import Optional
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import TwistStamped, WrenchStamped
+from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
 from sim_bridge import messages
@@ -84,6 +81,7 @@ from sim_bridge.bridge_config import (BRIDGE_PARAMETERS, BridgeConfig, BridgePar
                                       ParameterSpec, sim_parameter_specs, validate_parameter)
 from sim_bridge.command_filter import CommandFilter, CommandRejected
 from sim_bridge.pacing import LockstepGate, RealTimeFactorMeter, RealtimePacer
+from sim_bridge.plant import runaway_reason
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
@@ -184,6 +182,8 @@ class SimBridgeNode(Node):
         self._rejected_at_last_report = 0
         self._rejected_disturbances = 0
         self._last_disturbance_rejection = ''
+        self._runaways = 0  # simulation blow-ups caught (and reset)
+        self._last_runaway = ''
         self._gate = LockstepGate(self.config.lockstep_timeout)
         self._pacer = RealtimePacer(self._plant.time_step, self.config.max_catch_up_steps,
                                     self.config.real_time_factor)
@@ -196,6 +196,8 @@ class SimBridgeNode(Node):
         self._imu_pub = self.create_publisher(Imu, 'imu/data', STATE_QOS)
         self._clock_pub = self.create_publisher(ClockMsg, 'clock', CLOCK_QOS)
         self._truth_pub = self.create_publisher(Odometry, '~/ground_truth', STATE_QOS)
+        self._foot_pub = self.create_publisher(PointStamped, '~/foot', STATE_QOS)
+        self._foot_msg = PointStamped()
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', EVENT_QOS)
         self.create_subscription(Float64MultiArray, 'effort_controller/commands',
                                  self._on_command, COMMAND_QOS)
@@ -287,6 +289,10 @@ class SimBridgeNode(Node):
         """
         efforts = self._filter.efforts(self.sim_time)
         self._observation = self._plant.step(efforts)
+        reason = runaway_reason(self._observation.truth)
+        if reason:
+            self._on_runaway(reason)
+            return True
         self._unpublished_steps += 1
         if self._unpublished_steps < self.config.control_period_steps:
             return False
@@ -315,6 +321,27 @@ class SimBridgeNode(Node):
             obs.joints, stamp, cfg.joints, out=self._joint_msg))
         self._truth_pub.publish(messages.ground_truth_message(
             obs.truth, stamp, cfg.world_frame_id, cfg.com_frame_id, out=self._truth_msg))
+        if self._foot_pub.get_subscription_count():  # a publish costs ~25 us even unheard
+            foot = self._foot_msg
+            foot.header.stamp = stamp
+            foot.header.frame_id = cfg.world_frame_id
+            foot.point.x, foot.point.y, foot.point.z = (
+                float(v) for v in obs.truth.foot_position_world)
+            self._foot_pub.publish(foot)
+
+    def _on_runaway(self, reason: str) -> None:
+        """
+        Report a simulation blow-up as ERROR and reset the robot to standing.
+
+        The runaway state is never published: the reset state is (as after
+        ``~/reset``), so no controller sees the blown-up numbers.
+        """
+        self._runaways += 1
+        self._last_runaway = f'{reason} at t = {self.sim_time:.3f} s'
+        self.get_logger().error(f'simulation runaway ({self._last_runaway}): robot reset '
+                                'to standing')
+        self._reset_plant()
+        self._publish_diagnostics()
 
     def _on_realtime_tick(self) -> None:
         for _ in range(self._pacer.steps_due(time.monotonic(), self.sim_time)):
@@ -383,14 +410,10 @@ class SimBridgeNode(Node):
             f'impulse: delta x_dot {delta[0]} m/s, delta theta_dot {delta_omega[1]} rad/s '
             f'at t = {self.sim_time:.3f} s')
 
-    def _on_reset(self, request, response):
+    def _reset_plant(self) -> None:
+        """Reset the plant to standing (with ``initial_*``); time stays monotonic."""
         before_ns = self._sim_time_ns
-        try:
-            observation = self._plant.reset(**self.config.initial_state)
-        except ValueError as exc:
-            response.success = False
-            response.message = f'reset failed: {exc}'
-            return response
+        observation = self._plant.reset(**self.config.initial_state)
         self._observation = observation
         self._time_offset_ns = (before_ns + self._time_step_ns
                                 - messages.seconds_to_nanoseconds(observation.time))
@@ -401,6 +424,14 @@ class SimBridgeNode(Node):
             self._lockstep_timer.reset()
         else:
             self._pacer.start(time.monotonic(), self.sim_time)
+
+    def _on_reset(self, request, response):
+        try:
+            self._reset_plant()
+        except ValueError as exc:
+            response.success = False
+            response.message = f'reset failed: {exc}'
+            return response
         response.success = True
         response.message = (f'reset to standing at t = {self.sim_time:.3f} s with '
                             f'{self.config.initial_state}')
@@ -426,7 +457,8 @@ class SimBridgeNode(Node):
             lockstep_timeouts=self._gate.timeout_count,
             dropped_steps=self._pacer.dropped_steps,
             rejected_disturbances=self._rejected_disturbances,
-            last_disturbance_rejection=self._last_disturbance_rejection)
+            last_disturbance_rejection=self._last_disturbance_rejection,
+            runaways=self._runaways, last_runaway=self._last_runaway)
         self._rejected_at_last_report = status.rejected_count
         stamp = messages.stamp_from_nanoseconds(self._sim_time_ns)
         self._diag_pub.publish(messages.diagnostic_array(
@@ -444,32 +476,27 @@ def main(args=None) -> int:
     """
     Run the ``sim_bridge`` executable (``ros2 run hip_reflex sim_bridge``).
 
-    SIGINT and SIGTERM raise KeyboardInterrupt in the main thread (rclpy's own
-    signal handler is not installed): its shutdown from a second thread raced
-    with the start-up here (an occasional crash or a missed Ctrl-C). The
-    executor wakes at least every ``diagnostics_period``, so Python sees the
-    signal promptly; the node is then destroyed cleanly.
+    One ``EventsExecutor`` spun with ``spin_once`` (see
+    :mod:`hip_reflex.nodes.runner`: the same executor and signal handling as
+    the reflex). SIGINT and SIGTERM only set a flag that the spin loop checks
+    (rclpy's own signal handler is not installed: its shutdown from a second
+    thread raced with the start-up here); the node is then destroyed cleanly.
     """
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
-    executor = SingleThreadedExecutor()
-    node = None
+    from hip_reflex.nodes.runner import (init_with_signals, make_executor, shut_down,
+                                         spin_until_shutdown)
+    stop = init_with_signals(args)
+    node, executor = None, None
     code = 0
     try:
         node = SimBridgeNode()
+        executor = make_executor()
         executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        spin_until_shutdown(executor, stop)
     except (ValueError, InvalidParameterValueException) as exc:  # bad parameters
         print(f'sim_bridge: {exc}', file=sys.stderr)
         code = 1
     finally:
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        shut_down(executor, [] if node is None else [node])
     return code
 
 

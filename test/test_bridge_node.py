@@ -15,6 +15,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
+import numpy as np
 import pytest
 from rcl_interfaces.msg import Log
 import rclpy
@@ -507,3 +508,44 @@ def test_executable_exits_with_a_reason_on_a_bad_parameter():
     assert code == 1
     assert "mode must be one of ('realtime', 'lockstep')" in output
     assert 'Traceback' not in output
+
+
+def test_a_runaway_state_is_never_published_reported_as_error_and_reset(harness):
+    from sim_bridge.plant import GroundTruth, Observation
+    h = harness(mode='lockstep', lockstep_timeout=5.0)
+    h.command = list(h.bridge.observation.joints.effort)
+    h.run_ticks(5)
+    plant = h.bridge._plant
+    real_step = plant.step
+    blown = []
+
+    def exploding_step(efforts):
+        obs = real_step(efforts)
+        if not blown:  # one step of a blown-up simulation: CoM flung at 80 m/s, 40 m up
+            blown.append(obs.time)
+            t = obs.truth
+            obs = Observation(obs.time, obs.joints, obs.imu, GroundTruth(
+                np.array([t.com_position_world[0], 0.0, 40.0]), np.array([80.0, 0.0, 9.0]),
+                t.foot_position_world, t.trunk_pitch, t.trunk_pitch_rate,
+                t.foot_contact_force_world, True))
+        return obs
+    plant.step = exploding_step
+    states = h.run_ticks(5)
+    assert blown
+    assert h.wait_log('simulation runaway (CoM speed 80.5 m/s > 10 m/s')
+    # No published ground truth shows the blow-up; the robot is back at standing.
+    assert all(abs(m.twist.twist.linear.x) < 10.0 and m.pose.pose.position.z < 2.0
+               for m in list(h.truths))
+    last = h.truth_at(states[-1].header.stamp)
+    assert last.pose.pose.position.z == pytest.approx(0.4, abs=0.02)
+
+    def runaway_error():
+        for array in list(h.diagnostics):
+            for status in array.status:
+                values = {kv.key: kv.value for kv in status.values}
+                if (status.name == 'sim_bridge: simulation'
+                        and status.level == DiagnosticStatus.ERROR
+                        and values.get('runaways') == '1'):
+                    return True
+        return False
+    assert h.wait_for(runaway_error, 5.0)

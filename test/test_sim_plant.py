@@ -325,3 +325,18 @@ def test_reset_after_a_fall_is_standing_again(plant):
     obs = plant.reset()
     assert not obs.truth.fallen
     assert not plant.step(plant.standing_efforts).truth.fallen
+
+
+def test_runaway_reason_names_what_ran_away():
+    from sim_bridge.plant import GroundTruth, runaway_reason
+
+    def truth(position=(0.0, 0.0, 0.4), velocity=(0.0, 0.0, 0.0), pitch=0.0, rate=0.0):
+        return GroundTruth(np.array(position, dtype=float), np.array(velocity, dtype=float),
+                           np.zeros(3), pitch, rate, np.zeros(3), False)
+    assert runaway_reason(truth()) == ''
+    assert runaway_reason(truth(velocity=(2.0, 0.0, -1.0), pitch=1.5)) == ''  # a fall
+    assert runaway_reason(truth(velocity=(6.0, 0.0, 9.0))) == \
+        'CoM speed 10.8 m/s > 10 m/s'
+    assert runaway_reason(truth(position=(0.0, 0.0, 42.0))) == 'CoM height 42 m > 2 m'
+    assert runaway_reason(truth(rate=math.nan)).startswith('non-finite state')
+    assert runaway_reason(truth(position=(math.inf, 0.0, 0.4))).startswith('non-finite')
