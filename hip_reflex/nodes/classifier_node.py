@@ -183,8 +183,13 @@ class DisturbanceClassifier(Node):
         return report
 
     def finish_tick(self) -> None:
-        """Publish the tick's estimated state (after the command is out)."""
-        if self._last_tick is not None:
+        """
+        Publish the tick's estimated state (after the command is out), if anyone listens.
+
+        A publish costs ~25 us even with no subscriber (Fast DDS, measured in
+        docs/benchmarks.md), 2.5 % of a core at 1 kHz: skipped when unheard.
+        """
+        if self._last_tick is not None and self._state_pub.get_subscription_count():
             tick, s_now = self._last_tick
             self._state_pub.publish(state_to_msg(tick.stamp, tick.estimate, s_now,
                                                  self._state_msg))

@@ -112,6 +112,7 @@ class SensorInput:
         self._imu_arrival = now
         self._last_tick_stamp = None
         self._ros_clock = node.get_clock()  # sim time under use_sim_time
+        self._clock_reading = None  # (ROS time [s] or None,) of the current callback
         self._joint_reference = StampReference()
         self._imu_reference = StampReference()
         self.stale = False
@@ -140,9 +141,16 @@ class SensorInput:
         self._imu_reference.reset()
 
     def _clock_now(self):
-        """Return the node's ROS time [s], or None before it is valid (sim time, no /clock)."""
-        nanoseconds = self._ros_clock.now().nanoseconds
-        return nanoseconds * 1e-9 if nanoseconds > 0 else None
+        """
+        Return the node's ROS time [s], or None before it is valid (sim time, no /clock).
+
+        Read once per executor callback (``Clock.now()`` costs ~17 us here): the
+        second sample of a tick, taken in the same callback, uses the same reading.
+        """
+        if self._clock_reading is None:
+            nanoseconds = self._ros_clock.now().nanoseconds
+            self._clock_reading = (nanoseconds * 1e-9 if nanoseconds > 0 else None,)
+        return self._clock_reading[0]
 
     def restart_watchdog(self) -> None:
         """(Re)create the watchdog timer (period: see the module docstring)."""
@@ -156,6 +164,7 @@ class SensorInput:
     # ------------------------------------------------------------------ callbacks
     def _on_imu(self, msg: Imu) -> None:
         """Executor callback of ``/imu/data`` (see :meth:`_take_queued`)."""
+        self._clock_reading = None
         self._handle_imu(msg)
         if self._waiting_stamp is None:
             # IMU first (the bridge): its joint sample is usually queued already.
@@ -165,6 +174,7 @@ class SensorInput:
 
     def _on_joint_state(self, msg: JointState) -> None:
         """Executor callback of ``/joint_states`` (see :meth:`_take_queued`)."""
+        self._clock_reading = None
         self._handle_joint_state(msg)
         if self._waiting_stamp is not None:
             # Joints first (ros2_control): the IMU sample of this stamp is usually in.
