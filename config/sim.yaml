@@ -50,6 +50,7 @@ sim_bridge:
     real_time_factor: 1.0         # [-] realtime mode pacing target
     max_catch_up_steps: 20        # [steps] realtime: most steps per timer callback when late
     control_period_steps: 1       # [steps] physics steps per published state / lockstep command
+    clock_period_steps: 10        # [steps] /clock every 10 physics steps (100 Hz; 1 = every step)
     diagnostics_period: 0.5       # [s] wall, /diagnostics period
     gui: false                    # PyBullet GUI instead of headless DIRECT
     imu_frame_id: imu_link

@@ -88,6 +88,11 @@ BRIDGE_PARAMETERS: Tuple[ParameterSpec, ...] = (
                   'once per period, and in lockstep each command (or timeout) advances one '
                   'period; 1 = publish and exchange commands at the physics rate',
                   minimum=1, maximum=100),
+    ParameterSpec('clock_period_steps', 10,
+                  'Physics steps between /clock messages [steps] (and one at every reset): '
+                  'rclpy subscribes /clock in Python once per node, so 1 kHz /clock costs the '
+                  "reflex's four nodes ~13 % of a core; 1 = every step",
+                  minimum=1, maximum=1000),
     ParameterSpec('diagnostics_period', 0.5,
                   'Period of /diagnostics [s, wall clock]', minimum=0.01, maximum=60.0),
     ParameterSpec('imu_frame_id', 'imu_link', 'frame_id of /imu/data (IMU at the trunk CoM)'),
@@ -204,6 +209,7 @@ class BridgeConfig:
     real_time_factor: float = 1.0  # [-]
     max_catch_up_steps: int = 20  # [steps]
     control_period_steps: int = 1  # [steps]
+    clock_period_steps: int = 10  # [steps]
     diagnostics_period: float = 0.5  # [s] wall clock
     imu_frame_id: str = 'imu_link'
     world_frame_id: str = 'world'

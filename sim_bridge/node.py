@@ -37,6 +37,7 @@ descriptions, units and ranges visible through ``ros2 param describe``):
 ``mode`` (realtime | lockstep), ``joints``, ``gui``, ``command_timeout`` [s
 sim], ``lockstep_timeout`` [s wall], ``push_duration`` [s sim],
 ``real_time_factor``, ``max_catch_up_steps``, ``control_period_steps``,
+``clock_period_steps`` (``/clock`` every that many steps, default 10),
 ``diagnostics_period`` [s wall], ``imu_frame_id``, ``world_frame_id``,
 ``com_frame_id``, ``initial_x`` / ``initial_x_dot`` / ``initial_theta`` /
 ``initial_theta_dot`` (perturbation at start and on every reset), and the IMU
@@ -207,7 +208,8 @@ class SimBridgeNode(Node):
 
         self._observation = self._plant.reset(**self.config.initial_state)
         self._started = True
-        self._publish_state()
+        self._clock_published_ns = -1  # [ns] sim time of the last /clock
+        self._publish_state(force_clock=True)
         self._rtf_meter.sample(time.monotonic(), self.sim_time)
         if self.config.mode == 'lockstep':
             self._lockstep_timer = self.create_timer(
@@ -299,18 +301,22 @@ class SimBridgeNode(Node):
         self._publish_state()
         return True
 
-    def _publish_state(self) -> None:
+    def _publish_state(self, force_clock: bool = False) -> None:
         self._unpublished_steps = 0
         obs = self._observation
         stamp = messages.stamp_from_nanoseconds(self._sim_time_ns)
         cfg = self.config
         # One message object per topic, refilled in place (cheaper than building).
-        # Order: /clock first (a sim-time controller reading now() on the joint state
-        # sees tick k), the IMU before the joint state (a controller triggered by
+        # Order: /clock first (every clock_period_steps; a sim-time controller reading
+        # now() on the joint state sees tick k when it is published), the IMU before the joint state (a controller triggered by
         # /joint_states usually has the IMU sample of the same tick; DDS does not
         # order across topics), ground truth last.
-        self._clock_msg.clock = stamp
-        self._clock_pub.publish(self._clock_msg)
+        sim_ns = self._sim_time_ns
+        if force_clock or sim_ns - self._clock_published_ns >= \
+                cfg.clock_period_steps * self._time_step_ns:
+            self._clock_published_ns = sim_ns
+            self._clock_msg.clock = stamp
+            self._clock_pub.publish(self._clock_msg)
         self._imu_pub.publish(messages.imu_message(
             obs.imu, stamp, cfg.imu_frame_id,
             messages.ImuVariances(cfg.imu_orientation_variance,
@@ -418,7 +424,7 @@ class SimBridgeNode(Node):
         self._time_offset_ns = (before_ns + self._time_step_ns
                                 - messages.seconds_to_nanoseconds(observation.time))
         self._filter.reset()
-        self._publish_state()
+        self._publish_state(force_clock=True)
         if self.config.mode == 'lockstep':
             self._gate.published(time.monotonic())
             self._lockstep_timer.reset()

@@ -211,7 +211,7 @@ def harness(context):
 
 
 def test_lockstep_publishes_every_topic_once_per_command(harness):
-    h = harness(mode='lockstep', lockstep_timeout=5.0)
+    h = harness(mode='lockstep', lockstep_timeout=5.0, clock_period_steps=1)
     h.command = list(h.bridge.observation.joints.effort)  # hold the standing efforts
     ticks = 100
     timeouts = h.bridge._gate.timeout_count
@@ -240,6 +240,18 @@ def test_lockstep_publishes_every_topic_once_per_command(harness):
     # Standing still: the CoM is near its standing height.
     assert h.truths[-1].pose.pose.position.z == pytest.approx(
         SimConfig().com_height, abs=0.01)
+
+
+def test_clock_is_published_every_clock_period_steps(harness):
+    h = harness(mode='lockstep', lockstep_timeout=5.0)  # default: every 10 steps
+    h.command = list(h.bridge.observation.joints.effort)
+    states = h.run_ticks(40)
+    first, last = ns(states[0].header.stamp), ns(states[-1].header.stamp)
+    assert h.wait_for(lambda: any(ns(m.clock) >= last - 10 * MS for m in list(h.clocks)),
+                      2.0)
+    clocks = [ns(m.clock) for m in list(h.clocks) if first <= ns(m.clock) <= last]
+    assert len(clocks) in (3, 4, 5)
+    assert all(b - a == 10 * MS for a, b in zip(clocks, clocks[1:])), clocks
 
 
 def test_lockstep_control_period_of_several_steps(harness):
