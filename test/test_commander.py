@@ -431,3 +431,37 @@ def test_closed_loop_controllers_recover_on_the_exact_model_and_hand_over_once(c
     assert start == 10 and all(m is Mode.STANDING for m in modes[end:])
     s = PARAMS.omega * final.x + final.x_dot
     assert abs(s) < 0.01 and abs(final.theta) < 0.01 and abs(final.theta_dot) < 0.05
+
+
+def test_the_tick_period_is_measured_not_assumed():
+    com = Commander(MODEL, CONFIG, PARAMS)
+    assert com.tick_period == DT
+    for k in range(200):  # the robot ticks at 400 Hz, not the configured 1 kHz
+        com.tick(k * 0.0025, est(k * 0.0025))
+    assert com.tick_period == pytest.approx(0.0025, rel=1e-3)
+    # A single late tick moves it a little (averaged), a gap is clamped to 4 periods.
+    com.tick(200 * 0.0025 + 1.0, est(200 * 0.0025 + 1.0))
+    assert 0.0025 < com.tick_period <= 0.0025 + 0.05 * (4 * DT - 0.0025) + 1e-12
+
+
+def test_the_open_loop_primitive_is_averaged_over_the_measured_period():
+    # Ticks every 2 ms: each command is the primitive's mean over the 2 ms it is held.
+    period = 2 * DT
+    com = Commander(MODEL, CONFIG, PARAMS)
+    for k in range(100):
+        com.tick(k * period, est(k * period))
+    t_push = 100 * period
+    detector = PushDetector(PARAMS)
+    state = est(t_push, x=0.005, x_dot=0.2)
+    for _ in range(3):
+        event = detector.update(state)
+        if event is not None:
+            break
+    assert event is not None
+    cmd = com.tick(t_push, state, event)
+    prim = cmd.primitive
+    for k in range(1, 11):  # the open-loop primitive ignores the state
+        later = com.tick(t_push + k * period, est(t_push + k * period, x=0.005, x_dot=0.2))
+    t0 = 10 * period
+    assert com.tick_period == pytest.approx(period, rel=1e-2)  # the average has converged
+    assert later.tau == pytest.approx(primitive_average(prim, t0, t0 + com.tick_period))

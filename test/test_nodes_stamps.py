@@ -65,3 +65,14 @@ def test_a_real_forward_jump_beyond_the_tolerance_resyncs(rig):
     assert out[:restart] == [0] * restart, out
     assert out[restart:] == [1] * 3, out
     assert reflex.sensor_input.estimator.rejection_counts()['future_stamp'] >= restart
+
+
+def test_stamp_gaps_count_as_missed_periods(rig):
+    reflex, h = rig
+    for k in range(4):
+        assert len(h.tick(10.0 + k * DT)) == 1
+    assert reflex.diagnostics.counters['missed_periods'] == 0
+    # The next sample comes four periods after the last: three were never ticked on.
+    assert len(h.tick(10.0 + 7 * DT)) == 1
+    assert reflex.diagnostics.counters['missed_periods'] == 3
+    assert float(reflex.diagnostics.values['tick_period_s']) == pytest.approx(DT, rel=1e-6)
