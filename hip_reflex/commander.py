@@ -65,6 +65,7 @@ from hip_reflex.replanner import (ClosedLoopConfig, CONTROLLERS, orbit_reference
                                   ReplanningFollower, TrackingFollower)
 from hip_reflex.robot_model import RobotModel
 from hip_reflex.solver import solve_primitive
+from hip_reflex.tick_period import TickPeriod
 from hip_reflex.virtual_leg import DEFAULT_HEIGHT_GAINS, HeightGains, joint_efforts
 import numpy as np
 
@@ -73,8 +74,6 @@ _NO_FEEDBACK = HeightGains(0.0, 0.0)
 #: Re-plans per push after a closed-loop hand-over (``|S| > reenter_s``); more
 #: would cycle between plan and LQR when no plan can do better.
 _MAX_REENTRIES = 2
-#: Weight of a new interval in the measured tick period (about 20 ticks of memory).
-_PERIOD_WEIGHT = 0.05
 
 #: Controllers with a closed-loop follower; only they wait for the identification
 #: at a cold start and yield to the LQR when the model is off (the open-loop and
@@ -304,8 +303,7 @@ class Commander:
         self._nominal = EstimatedState(stamp=0.0, x=x, x_dot=0.0, theta=0.0, theta_dot=0.0,
                                        z=z_foot + model.foot_radius, z_dot=0.0,
                                        q_hip=q_hip, q_knee=q_knee)
-        self._period = config.control_period  # [s] measured tick period (EMA)
-        self._last_now = None  # [s] the previous tick's time
+        self._ticks = TickPeriod(config.control_period)  # the measured tick period
         self.reset()
         if identifier is not None:
             self._adapt()
@@ -411,22 +409,14 @@ class Commander:
         """
         Return the measured tick period [s]: how long this tick's command will be held.
 
-        An exponential average (weight ``_PERIOD_WEIGHT``) of the intervals
-        between ticks, each clamped to ``[0.5, 4]`` nominal periods, starting
-        at ``control_period``: a robot or simulator that ticks slower than
-        configured, or a late tick, is followed by what is measured, not by
-        the nominal period (the open-loop primitive's mean torque over a tick
-        and the follower's look-ahead use it).
+        The median of the recent intervals between ticks
+        (:class:`hip_reflex.tick_period.TickPeriod`), ``control_period``
+        until three are in: a robot or simulator that ticks at another rate
+        than configured is followed by what is measured, and a single gap does
+        not move it (the open-loop primitive's mean torque over a tick and the
+        follower's look-ahead use it).
         """
-        return self._period
-
-    def _measure_period(self, now: float) -> None:
-        last, self._last_now = self._last_now, now
-        if last is None or not now > last:
-            return
-        nominal = self._config.control_period
-        interval = min(max(now - last, 0.5 * nominal), 4.0 * nominal)
-        self._period += _PERIOD_WEIGHT * (interval - self._period)
+        return self._ticks.period
 
     def lqr_torque(self, state) -> float:
         """Return the saturated LQR torque ``clip(-K s, +-tau_max)`` [N m] (paper Eq. 39)."""
@@ -616,7 +606,7 @@ class Commander:
         if not math.isfinite(now):
             raise ValueError(f'Commander.tick: now must be finite, got {now!r}')
         cfg = self._config
-        self._measure_period(now)
+        self._ticks.tick(now)
         if state is not None and not self._finite(state):
             state = None
         if state is not None:
@@ -659,7 +649,7 @@ class Commander:
         if self._mode is Mode.PRIMITIVE and self._follower is not None:
             follower = self._follower
             tau = follower.torque(now, (state.x, state.x_dot, state.theta, state.theta_dot),
-                                  self._period)
+                                  self._ticks.period)
             self._primitive, self._start = follower.primitive, follower.start_stamp
             self._reason = follower.reason
             if tau is None:
@@ -677,7 +667,7 @@ class Commander:
             t0 = now - start
             if t0 < 0.0:
                 t0 = 0.0
-            dt = self._period
+            dt = self._ticks.period
             t_end = primitive.T
             if t0 >= t_end:
                 self._mode = Mode.STANDING

@@ -30,6 +30,7 @@ Every sample is validated; a rejected sample is counted under one reason of
 not raise on bad data (only on a wrong argument type).
 """
 
+import array
 from dataclasses import dataclass
 import math
 from typing import Dict, Optional, Sequence
@@ -201,6 +202,25 @@ class _Reject(Exception):
 
 def _floats(values, count=None):
     """Return ``values`` as a tuple of floats or raise _Reject."""
+    kind = type(values)
+    # Fast paths, exact for what the nodes pass (a message's float64[] is an
+    # array('d'); conversions build tuples of floats): no per-item checks needed.
+    if kind is array.array and values.typecode == 'd':
+        out = tuple(values)
+    elif kind is tuple and set(map(type, values)) <= _FLOAT_TYPE:
+        out = values
+    else:
+        out = _floats_checked(values)
+    if count is not None and len(out) != count:
+        raise _Reject('length_mismatch')
+    return out
+
+
+_FLOAT_TYPE = {float}
+
+
+def _floats_checked(values):
+    """Return any sequence of real numbers as a tuple of floats or raise _Reject."""
     if isinstance(values, (str, bytes)):
         raise _Reject('malformed')
     try:
@@ -211,8 +231,6 @@ def _floats(values, count=None):
     for v in items:
         if isinstance(v, (str, bytes, bool)):
             raise _Reject('malformed')  # float('1.0') and float(True) would pass
-    if count is not None and len(out) != count:
-        raise _Reject('length_mismatch')
     return out
 
 

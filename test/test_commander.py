@@ -438,10 +438,10 @@ def test_the_tick_period_is_measured_not_assumed():
     assert com.tick_period == DT
     for k in range(200):  # the robot ticks at 400 Hz, not the configured 1 kHz
         com.tick(k * 0.0025, est(k * 0.0025))
-    assert com.tick_period == pytest.approx(0.0025, rel=1e-3)
-    # A single late tick moves it a little (averaged), a gap is clamped to 4 periods.
+    assert com.tick_period == pytest.approx(0.0025, rel=1e-9)
+    # A single gap does not move it (the median of the recent intervals).
     com.tick(200 * 0.0025 + 1.0, est(200 * 0.0025 + 1.0))
-    assert 0.0025 < com.tick_period <= 0.0025 + 0.05 * (4 * DT - 0.0025) + 1e-12
+    assert com.tick_period == pytest.approx(0.0025, rel=1e-9)
 
 
 def test_the_open_loop_primitive_is_averaged_over_the_measured_period():
@@ -463,5 +463,5 @@ def test_the_open_loop_primitive_is_averaged_over_the_measured_period():
     for k in range(1, 11):  # the open-loop primitive ignores the state
         later = com.tick(t_push + k * period, est(t_push + k * period, x=0.005, x_dot=0.2))
     t0 = 10 * period
-    assert com.tick_period == pytest.approx(period, rel=1e-2)  # the average has converged
+    assert com.tick_period == pytest.approx(period, rel=1e-9)
     assert later.tau == pytest.approx(primitive_average(prim, t0, t0 + com.tick_period))

@@ -14,8 +14,8 @@ commands.  The ``controller`` parameter (:data:`hip_reflex.replanner.CONTROLLERS
     The closed-loop follower runs every tick from the tick's estimate
     (tracking with residual stages and pitch guard; ``replan``: re-planning)
     until its state-based hand-over (``closed_loop.handover_*``); then the
-    LQR commands, on the deviation from the stable orbit (the orbit tail,
-    :meth:`PrimitiveGenerator.lqr_reference`); ``|S| > closed_loop.reenter_s``
+    Commander's LQR commands, on the deviation from the stable orbit (the
+    orbit tail); ``|S| > closed_loop.reenter_s``
     re-plans (at most twice per push, the Commander's rule).
 ``open_loop``
     The paper: the primitive planned from the frozen state at the push
@@ -56,7 +56,7 @@ while it runs (WARN 'the last push required a step' after it).
 
 from dataclasses import dataclass, replace
 import time
-from typing import Optional, Tuple
+from typing import Optional
 
 from hip_reflex.adaptation import AdaptationConfig, TorqueGainIdentifier
 from hip_reflex.commander import Commander, CommanderConfig, Mode
@@ -69,15 +69,13 @@ from hip_reflex.nodes.params import ParameterRejected, ParamSpec, ValidatedParam
 from hip_reflex.nodes.report import DisturbanceReport
 from hip_reflex.nodes.sensor_input import SensorInput
 from hip_reflex.nodes.shared import shared_config_from, SHARED_SPECS, SharedConfig
-from hip_reflex.replanner import ClosedLoopConfig, CONTROLLERS, orbit_reference
+from hip_reflex.replanner import ClosedLoopConfig, CONTROLLERS
 from hip_reflex.virtual_leg import joint_efforts
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-#: Controllers with a closed-loop follower (state-based hand-over, orbit tail).
-CLOSED_LOOP = ('closed_loop', 'tracking', 'replan')
 _COMMANDING = (Mode.PRIMITIVE, Mode.UNRECOVERABLE)
 _DEFAULT_CLOSED = ClosedLoopConfig()
 _DEFAULT_ADAPTATION = AdaptationConfig()
@@ -277,7 +275,7 @@ class PrimitiveGenerator(Node):
         self._commander_key = None
         self._commanding = False
         self._unrecoverable_since = None  # [s]
-        self._orbit = None  # (stamp, state) of the last closed-loop hand-over
+        self._last_command = None  # the Commander's Command of the last tick
         self._last_primitive = None
         self._pending_report = None
         self._publish_active(False)
@@ -357,7 +355,6 @@ class PrimitiveGenerator(Node):
             self._commander = Commander(config.shared.model, cfg, config.shared.lipfm,
                                         identifier=self._identifier)
             self._commander_key = (config, gain, weights, self._identifier)
-            self._orbit = None
         return self._commander
 
     def _report_identification(self, commander) -> None:
@@ -398,26 +395,14 @@ class PrimitiveGenerator(Node):
         """Return whether the generator commands the tick at ``stamp`` (after :meth:`step`)."""
         return self._commanding
 
-    def lqr_reference(self, stamp: float) -> Optional[Tuple[float, float]]:
+    def last_command(self):
         """
-        Return the orbit-tail reference ``(x_ref [m], x_dot_ref [m/s])`` at ``stamp``, or None.
+        Return the Commander's :class:`~hip_reflex.commander.Command` of the last tick.
 
-        After a closed-loop hand-over (``closed_loop.orbit_tail``) the
-        Commander's LQR acts on ``s - s_ref(t)`` with ``s_ref`` the stable-orbit
-        part of the hand-over state decaying like ``e^{-omega t}``
-        (``hip_reflex.replanner.orbit_reference``); the same bookkeeping as
-        ``Commander`` (ends after ``omega t > 30``, on a new primitive, STALE).
+        In ``reflex_node`` the LQR node publishes it when no primitive covers
+        the tick (one control path).
         """
-        if self._orbit is None or self._commanding:
-            return None
-        handed_stamp, handed = self._orbit
-        omega = self.config.shared.lipfm.omega
-        elapsed = stamp - handed_stamp
-        if elapsed * omega > 30.0:
-            self._orbit = None
-            return None
-        ref = orbit_reference(handed, omega, max(elapsed, 0.0))
-        return ref[0], ref[1]
+        return self._last_command
 
     def step(self, tick, report: Optional[DisturbanceReport] = None) -> bool:
         """
@@ -432,7 +417,6 @@ class PrimitiveGenerator(Node):
         if report is None:
             report, self._pending_report = self._pending_report, None
         commander = self._commander_for_tick()
-        before = commander.mode
         event = None
         started = time.perf_counter()
         if report is not None and self.config.controller != 'lqr':
@@ -446,21 +430,15 @@ class PrimitiveGenerator(Node):
             if self._unrecoverable_since is None or event is not None:
                 self._unrecoverable_since = tick.stamp
             if tick.stamp - self._unrecoverable_since >= self.config.best_effort_duration:
-                commander.reset()  # best effort over: the LQR from here
-                cmd = None
+                commander.reset()  # best effort over: the Commander's LQR from here
+                cmd = commander.tick(tick.stamp, tick.estimate)
         else:
             self._unrecoverable_since = None
-        if cmd is None or cmd.mode not in _COMMANDING:
-            if (before is Mode.PRIMITIVE and cmd is not None and cmd.mode is Mode.STANDING
-                    and self.config.controller in CLOSED_LOOP
-                    and self.config.commander.closed_loop.orbit_tail):
-                self._orbit = (tick.stamp, (est.x, est.x_dot, est.theta, est.theta_dot))
-            elif cmd is None or cmd.mode is not Mode.STANDING:
-                self._orbit = None
+        self._last_command = cmd
+        if cmd.mode not in _COMMANDING:
             if self._commanding:
                 self._finish()
             return False
-        self._orbit = None
         self._publish_new_plan(cmd, est)
         self.command.publish(self._efforts(tick, cmd.tau), self.config.shared.model)
         return True
@@ -491,7 +469,6 @@ class PrimitiveGenerator(Node):
                                             or self._commander.mode in _COMMANDING):
             self.get_logger().warning(f'primitive cancelled: {why}')
             self._commander.reset()
-        self._orbit = None
         if self._commanding:
             self._finish()
 
@@ -594,7 +571,6 @@ class PrimitiveGenerator(Node):
         cmd = commander.tick(max(report.stamp, state.stamp), state, event_from_report(report))
         self._report_plan(report, cmd, (time.perf_counter() - started) * 1e6)
         if cmd.mode in _COMMANDING:
-            self._orbit = None
             if cmd.mode is Mode.UNRECOVERABLE:
                 self._unrecoverable_since = report.stamp
             self._publish_new_plan(cmd, state)

@@ -13,12 +13,15 @@ Defaults: the tuned weights (``hip_reflex.control_defaults.TUNED_Q``,
 ``TUNED_R``) on the shared ``lipfm.*`` model (by default the identified one),
 i.e. ``control_defaults.tuned_gain()``.
 
-Orbit tail (composed mode): after a closed-loop hand-over the generator's
-Commander acts on the deviation from the stable orbit
-(``hip_reflex.replanner.orbit_reference``); ``reflex_node`` gives the LQR the
-generator's ``lqr_reference(stamp)`` in-process, and the LQR applies
-``tau = clip(-K (s - s_ref(t)))`` while it returns a reference (the
-Commander's STANDING law).  Standalone there is no such link: the plain LQR.
+One control path (composed mode): in ``reflex_node`` every tick's torque
+comes from the generator's Commander (``hip_reflex.commander.Commander``,
+the code that the no-ROS runner and every sweep tick too).  When no
+primitive covers the tick, this node publishes the Commander's STANDING
+command (the saturated LQR with the gain re-designed by the online
+identification, on the deviation from the stable orbit after a closed-loop
+hand-over); it computes no law of its own.  Its ``q`` and ``r`` give the
+Commander's configured gain.  Standalone there is no such link: the plain
+saturated LQR with the configured gain.
 
 Single commander: in each tick the LQR commands only if no primitive covers
 the tick.  In ``reflex_node`` it asks the generator in-process
@@ -111,18 +114,6 @@ def saturated_torque(gain, estimate, tau_max: float) -> float:
                          estimate.theta_dot, tau_max)
 
 
-def orbit_tail_torque(gain, estimate, reference, tau_max: float) -> float:
-    """
-    Return the orbit-tail torque ``clip(-K (s - s_ref))`` [N m].
-
-    ``s_ref = (x_ref, x_dot_ref, 0, 0)`` (``hip_reflex.replanner.orbit_reference``):
-    the law of ``hip_reflex.commander.Commander`` after a closed-loop hand-over.
-    """
-    x_ref, x_dot_ref = reference
-    return saturated_law(gain, estimate.x - x_ref, estimate.x_dot - x_dot_ref,
-                         estimate.theta, estimate.theta_dot, tau_max)
-
-
 class LqrFallback(Node):
     """
     The LQR fallback node.
@@ -134,14 +125,10 @@ class LqrFallback(Node):
         ``~/plan`` itself; False: driven by ``reflex_node`` through :meth:`step`.
     primitive_active : callable, optional
         In-process arbiter ``primitive_active(stamp) -> bool`` (composed mode).
-    reference : callable, optional
-        In-process ``reference(stamp) -> (x_ref, x_dot_ref) or None``: the
-        stable-orbit reference of the tail after a closed-loop hand-over
-        (composed mode; None: the plain LQR).
-    gain_source : callable, optional
-        In-process ``gain_source() -> K or None``: the gain re-designed for the
-        identified model (composed mode, the generator's online identification);
-        None or a None result: the configured gain.
+    command_source : callable, optional
+        In-process ``command_source() -> hip_reflex.commander.Command``: the
+        Commander's command of the current tick, which this node publishes
+        when no primitive covers the tick (composed mode: one control path).
     **kwargs
         Passed to ``rclpy.node.Node``.
 
@@ -149,16 +136,13 @@ class LqrFallback(Node):
 
     def __init__(self, standalone: bool = True,
                  primitive_active: Optional[Callable[[float], bool]] = None,
-                 reference: Optional[Callable[[float], Optional[Tuple[float, float]]]] = None,
-                 gain_source: Optional[Callable[[], Optional[Tuple[float, ...]]]] = None,
-                 **kwargs):
+                 command_source: Optional[Callable[[], object]] = None, **kwargs):
         super().__init__('lqr_fallback', **kwargs)
         self.diagnostics = diag.DiagnosticsReporter(self)
         self.parameters = ValidatedParameters(self, LQR_SPECS, lqr_config_from, self._on_config)
         self.command = CommandOutput(self, self.diagnostics)
         self._primitive_active = primitive_active or self._remote_primitive_active
-        self._reference = reference
-        self._gain_source = gain_source
+        self._command_source = command_source
         self._remote_active = False
         self._remote_window = None  # (start, end) [s] of the last ~/plan
         self.stale = False
@@ -194,21 +178,24 @@ class LqrFallback(Node):
 
     # ------------------------------------------------------------------ control path
     def step(self, tick) -> bool:
-        """Command the tick unless a primitive covers it; return whether it commanded."""
+        """
+        Command the tick unless a primitive covers it; return whether it commanded.
+
+        Composed: the Commander's command of this tick (``command_source``);
+        standalone: the saturated LQR ``clip(-K s, +-tau_max)`` (paper Eq. 39).
+        """
         est = tick.estimate
         self._last_estimate = est
         if self._primitive_active(tick.stamp):
             return False
         config = self.config
         model = config.shared.model
-        ref = None if self._reference is None else self._reference(tick.stamp)
-        gain = None if self._gain_source is None else self._gain_source()
-        gain = config.gain if gain is None else gain
-        if ref is None:
-            tau = saturated_torque(gain, est, config.shared.lipfm.tau_max)
+        if self._command_source is not None:
+            efforts = self._command_source().efforts  # the Commander's: one control path
         else:
-            tau = orbit_tail_torque(gain, est, ref, config.shared.lipfm.tau_max)
-        self.command.publish(efforts_for(model, tau, est, config.shared.height_gains), model)
+            tau = saturated_torque(config.gain, est, config.shared.lipfm.tau_max)
+            efforts = efforts_for(model, tau, est, config.shared.height_gains)
+        self.command.publish(efforts, model)
         return True
 
     def finish_tick(self) -> None:

@@ -11,8 +11,11 @@ this fixed order::
     lqr_fallback.step(tick)                         # commanded in tick k
     (then the non-critical outputs: ~/state)
 
-The LQR asks the generator in-process whether a primitive covers the tick (and
-for the gain re-designed by its online identification), so
+Every tick's torque has one source, the generator's Commander
+(``hip_reflex.commander.Commander``, the code the no-ROS runner and the sweeps
+tick): the generator publishes it while a primitive (or best effort) runs,
+the LQR node publishes the same Commander's STANDING command otherwise.  The
+LQR asks the generator in-process whether a primitive covers the tick, so
 exactly one effort command goes out per tick by construction (the
 single-commander rule), with no DDS hop between sensor and command.  The
 three nodes keep their own names, parameters, publishers and diagnostics.
@@ -48,8 +51,7 @@ class ReflexNode(Node):
         self.classifier = DisturbanceClassifier(standalone=False, **kwargs)
         self.generator = PrimitiveGenerator(standalone=False, **kwargs)
         self.lqr = LqrFallback(standalone=False, primitive_active=self.generator.is_active,
-                               reference=self.generator.lqr_reference,
-                               gain_source=self.generator.adapted_gain, **kwargs)
+                               command_source=self.generator.last_command, **kwargs)
         self.generator.link_lqr_gain(lambda: self.lqr.config.gain,
                                      lambda: (self.lqr.config.q, self.lqr.config.r))
         self.commands_per_tick_violations = 0

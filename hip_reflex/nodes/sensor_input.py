@@ -29,7 +29,7 @@ composed ``reflex_node`` has exactly one, each standalone node has its own.
   the first good tick after that calls ``on_resume``.
 * Timing: ticks whose stamps skip periods (``missed_periods``) and ticks that
   run late on the wall clock (``late_ticks``) are counted
-  (:meth:`SensorInput._measure_timing`).
+  (``SensorInput._measure_timing``).
 * A malformed message never raises out of a callback: it is counted
   (``malformed_joint_states``, ``malformed_imu``) and dropped; samples the
   estimator rejects are counted per reason (``rejected_<reason>``).
@@ -50,6 +50,7 @@ from typing import Callable, Optional
 from hip_reflex.estimator import EstimatedState
 from hip_reflex.nodes import conversions
 from hip_reflex.stamp_reference import StampReference
+from hip_reflex.tick_period import TickPeriod
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidHandle
@@ -115,7 +116,7 @@ class SensorInput:
         self._imu_arrival = now
         self._last_tick_stamp = None
         self._last_tick_wall = None  # [s] steady clock of the last tick
-        self._period = 1.0 / tick_config().control_rate  # [s] learned tick period
+        self._ticks = TickPeriod(1.0 / tick_config().control_rate)  # measured period
         self._ros_clock = node.get_clock()  # sim time under use_sim_time
         self._clock_reading = None  # (ROS time [s] or None,) of the current callback
         self._joint_reference = StampReference()
@@ -286,28 +287,23 @@ class SensorInput:
         """
         Count missed periods (stamp gaps) and late ticks (wall-clock gaps).
 
-        The period is learned: an exponential average of the stamp intervals
-        that are not gaps (starting at ``1 / control_rate``).  A tick whose
-        stamp follows the last tick's by more than 1.5 periods missed
-        ``round(gap / period) - 1`` periods (samples never ticked on:
-        dropped by the best-effort queue or skipped while this process was
-        busy); a tick that runs more than 1.5 periods of wall time after the
-        last one is late.  Reported as ``missed_periods``, ``late_ticks`` and
-        ``tick_period_s`` in the diagnostics.
+        The period is measured (:class:`hip_reflex.tick_period.TickPeriod`,
+        ``1 / control_rate`` until measured).  A tick whose stamp follows the
+        last tick's by more than 1.5 periods missed ``round(gap / period) - 1``
+        periods (samples never ticked on: dropped by the best-effort queue or
+        skipped while this process was busy); a tick that runs more than 1.5
+        periods of wall time after the last one is late (meaningful in real
+        time; a lockstep simulator's wall time has no such meaning).  Reported
+        as ``missed_periods``, ``late_ticks`` and ``tick_period_s``.
         """
-        last_stamp, last_wall = self._last_tick_stamp, self._last_tick_wall
-        self._last_tick_wall = wall
-        if last_stamp is None or last_wall is None:
-            return
-        period = self._period
-        gap = stamp - last_stamp
-        if gap > 1.5 * period:
-            self._diagnostics.count('missed_periods', max(1, int(round(gap / period)) - 1))
-        elif gap > 0.0:
-            self._period = period + 0.02 * (gap - period)
-        if wall - last_wall > 1.5 * period:
+        missed = self._ticks.tick(stamp)
+        if missed:
+            self._diagnostics.count('missed_periods', missed)
+        last_wall, self._last_tick_wall = self._last_tick_wall, wall
+        period = self._ticks.period
+        if last_wall is not None and wall - last_wall > TickPeriod.GAP * period:
             self._diagnostics.count('late_ticks')
-        self._diagnostics.values['tick_period_s'] = f'{self._period:.6g}'
+        self._diagnostics.values['tick_period_s'] = f'{period:.6g}'
 
     def _accepted(self, reference, stamp: float, clock) -> None:
         resyncs = reference.resyncs
