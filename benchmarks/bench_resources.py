@@ -1,13 +1,18 @@
 """
-Resident memory and CPU share of ``reflex_node`` and ``sim_bridge`` at 1 kHz.
+CPU share and resident memory of ``reflex_node`` and ``sim_bridge`` at 1 kHz.
 
-Starts the ``sim_bridge`` executable in ``realtime`` mode (1 kHz state, paced
-by the wall clock, like a robot) and ``reflex_node`` (installed executables,
-or ``python -c`` on their entry points), lets them run ``--warmup`` seconds,
-then samples ``/proc/<pid>/stat`` (user + system time) and
-``/proc/<pid>/status`` (VmRSS) of both processes (and their children) every
-``--interval`` seconds for ``--seconds``.  CPU share is CPU time over wall
-time (100 % = one core); medians and maxima over the samples.
+Per phase (:data:`PHASES`: the reflex's executor, rclpy's EventsExecutor or
+SingleThreadedExecutor), starts the ``sim_bridge`` executable in ``realtime``
+mode (1 kHz state, paced by the wall clock, like a robot), ``reflex_node``
+(installed executables, or ``python -c`` on their entry points; the launch
+file's YAML and ``use_sim_time``) and the bare echo of
+``benchmarks/bare_echo.py`` with the same executor (the floor: a Python node
+that takes JointState + Imu and publishes one Float64MultiArray per sample),
+lets them run ``--warmup`` seconds, then samples ``/proc/<pid>/stat`` (user +
+system time) and ``/proc/<pid>/status`` (VmRSS) of each process (and its
+children) every ``--interval`` seconds for ``--seconds``.  CPU share is CPU
+time over wall time (100 % = one core); medians and maxima over the samples.
+Budget: reflex_node <= 35 %, sim_bridge <= 50 %.
 
 Usage::
 
@@ -80,24 +85,28 @@ def _sample(pgid: int):
     return cpu, rss
 
 
-def run(seconds: float, warmup: float, interval: float):
-    """Run both executables; return the result dict."""
-    tmp = Path(tempfile.mkdtemp(prefix='bench_resources_'))
-    env = dict(os.environ)
-    env['PYTHONPATH'] = os.pathsep.join(p for p in (env.get('PYTHONPATH', ''), str(REPO)) if p)
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    commands = {
-        'sim_bridge': _argv('sim_bridge', 'sim_bridge.node')
-        + ['--ros-args', '-p', 'mode:=realtime'],
-        'reflex_node': _argv('reflex_node', 'hip_reflex.nodes.reflex_node')
-        + ['--ros-args', '-p', 'use_sim_time:=true'],
-    }
+def _config(name: str) -> str:
+    """Return the installed config file (the launch file's), or the source tree's."""
+    try:
+        from hip_reflex.live_trial import config_file
+        return config_file(name)
+    except (ImportError, LookupError, FileNotFoundError, ValueError):
+        return str(REPO / 'config' / name)
+
+
+#: The measured set-ups: the executor of reflex_node and of the bare echo beside it.
+PHASES = (('events', 'EventsExecutor (default)'),
+          ('single_threaded', 'SingleThreadedExecutor (before)'))
+
+
+def _measure(commands, envs, seconds: float, warmup: float, interval: float, tmp: Path):
+    """Start the processes, sample their CPU and RSS; return {name: [(cpu %, rss MB)]}."""
     procs = {}
     try:
         for name, argv in commands.items():
             with open(tmp / f'{name}.log', 'wb') as log:
                 procs[name] = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT,
-                                               start_new_session=True, env=env)
+                                               start_new_session=True, env=envs[name])
         time.sleep(warmup)
         for name, proc in procs.items():
             if proc.poll() is not None:
@@ -112,6 +121,7 @@ def run(seconds: float, warmup: float, interval: float):
                 (cpu0, _), then = last[name]
                 samples[name].append((100.0 * (cpu - cpu0) / (now - then), rss))
                 last[name] = ((cpu, rss), now)
+        return samples
     finally:
         for proc in procs.values():
             if proc.poll() is None:
@@ -122,18 +132,52 @@ def run(seconds: float, warmup: float, interval: float):
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait(2.0)
+
+
+def run(seconds: float, warmup: float, interval: float):
+    """
+    Run each phase of :data:`PHASES`; return the result dict.
+
+    A phase runs, as ``ros2 launch hip_reflex sim_push_recovery.launch.py``
+    does, ``sim_bridge`` (realtime, ``config/sim.yaml``) and ``reflex_node``
+    (``config/reflex.yaml``, ``use_sim_time``), plus the bare echo
+    (``benchmarks/bare_echo.py``) on the same sensor stream: the floor of a
+    Python node at 1 kHz, with the same executor as the reflex.
+    """
+    tmp = Path(tempfile.mkdtemp(prefix='bench_resources_'))
+    base = dict(os.environ)
+    base['PYTHONPATH'] = os.pathsep.join(p for p in (base.get('PYTHONPATH', ''), str(REPO))
+                                         if p)
+    base.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     rows = []
-    for name, values in samples.items():
-        cpu = [c for c, _ in values]
-        rss = [r for _, r in values]
-        rows.append({'process': name, 'cpu_median_pct': round(statistics.median(cpu), 1),
-                     'cpu_max_pct': round(max(cpu), 1),
-                     'rss_median_mb': round(statistics.median(rss), 1),
-                     'rss_max_mb': round(max(rss), 1), 'samples': len(values)})
-    return {'title': 'Resident memory and CPU share at 1 kHz (sim_bridge realtime + '
-                     'reflex_node)',
+    for executor, label in PHASES:
+        env = dict(base, HIP_REFLEX_EXECUTOR=executor)
+        commands = {
+            'sim_bridge': _argv('sim_bridge', 'sim_bridge.node')
+            + ['--ros-args', '--params-file', _config('sim.yaml'), '-p', 'mode:=realtime'],
+            'reflex_node': _argv('reflex_node', 'hip_reflex.nodes.reflex_node')
+            + ['--ros-args', '--params-file', _config('reflex.yaml'),
+               '-p', 'use_sim_time:=true'],
+            'bare_echo': [sys.executable, str(Path(__file__).with_name('bare_echo.py')),
+                          '--executor', executor],
+        }
+        # The simulator always runs on the default executor: only the reflex and the
+        # echo change from one phase to the next.
+        envs = {name: (base if name == 'sim_bridge' else env) for name in commands}
+        samples = _measure(commands, envs, seconds, warmup, interval, tmp)
+        for name, values in samples.items():
+            cpu = [c for c, _ in values]
+            rss = [r for _, r in values]
+            rows.append({'phase': label, 'executor': executor, 'process': name,
+                         'cpu_median_pct': round(statistics.median(cpu), 1),
+                         'cpu_max_pct': round(max(cpu), 1),
+                         'rss_median_mb': round(statistics.median(rss), 1),
+                         'rss_max_mb': round(max(rss), 1), 'samples': len(values)})
+    return {'title': 'CPU share and resident memory at 1 kHz (sim_bridge realtime + '
+                     'reflex_node + a bare echo, per executor)',
             'command': 'python benchmarks/bench_resources.py ' + ' '.join(sys.argv[1:]),
             'cpu': cpu_model(), 'cores': os.cpu_count(), 'seconds': seconds,
+            'budget_pct': {'reflex_node': 35.0, 'sim_bridge': 50.0},
             'load_average_1min': round(os.getloadavg()[0], 2), 'processes': rows}
 
 
@@ -151,8 +195,9 @@ def main(argv=None) -> int:
     print(f'{result["title"]}\nCPU: {result["cpu"]} ({result["cores"]} cores), load '
           f'{result["load_average_1min"]}')
     for row in result['processes']:
-        print(f'  {row["process"]:<12} CPU median {row["cpu_median_pct"]:5.1f} % (max '
-              f'{row["cpu_max_pct"]:5.1f} %), RSS median {row["rss_median_mb"]:6.1f} MB')
+        print(f'  {row["phase"]:<32} {row["process"]:<12} CPU median '
+              f'{row["cpu_median_pct"]:5.1f} % (max {row["cpu_max_pct"]:5.1f} %), RSS median '
+              f'{row["rss_median_mb"]:6.1f} MB')
     if args.json:
         args.json.write_text(json.dumps(result, indent=2))
     return 0

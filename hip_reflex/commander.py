@@ -566,9 +566,12 @@ class Commander:
 
     @staticmethod
     def _finite(state):
-        return all(math.isfinite(v) for v in (
-            state.stamp, state.x, state.x_dot, state.theta, state.theta_dot, state.z,
-            state.z_dot, state.q_hip, state.q_knee, state.joint_stamp, state.imu_stamp))
+        # One isfinite of the sum (a NaN or an infinity anywhere makes it non-finite;
+        # only values near 1e308 could overflow it, and those are no state either):
+        # the per-value generator cost 5 us a tick.
+        return math.isfinite(
+            state.stamp + state.x + state.x_dot + state.theta + state.theta_dot + state.z
+            + state.z_dot + state.q_hip + state.q_knee + state.joint_stamp + state.imu_stamp)
 
     def tick(self, now: float, state: Optional[EstimatedState],
              event: Optional[DisturbanceEvent] = None) -> Command:

@@ -38,6 +38,8 @@ from rclpy.signals import SignalHandlerOptions
 
 #: Longest wait [s] of one ``spin_once``: how late a signal is noticed at worst.
 SPIN_TIMEOUT = 0.1
+#: ``spin_once`` calls between two checks of ``rclpy.ok()`` (at most 64 x SPIN_TIMEOUT).
+OK_EVERY = 64
 #: Environment variable that picks the executor (``events`` or ``single_threaded``).
 EXECUTOR_ENV = 'HIP_REFLEX_EXECUTOR'
 
@@ -81,8 +83,13 @@ def init_with_signals(args=None) -> StopRequest:
 def spin_until_shutdown(executor, stop: StopRequest) -> None:
     """Spin until the context shuts down or ``stop`` is requested."""
     try:
-        while rclpy.ok() and not stop.requested:
-            executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+        while not stop.requested and rclpy.ok():
+            # rclpy.ok() takes a lock in Python (2 % of a core at two callbacks per
+            # millisecond): asked once per OK_EVERY callbacks.
+            for _ in range(OK_EVERY):
+                executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+                if stop.requested:
+                    return
     except ExternalShutdownException:
         pass
 
