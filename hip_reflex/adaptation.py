@@ -113,6 +113,12 @@ class AdaptationConfig:
         Windows are fitted only while the estimated CoM height is within this
         of the robot's standing height [m], > 0: a robot settling or sagging
         (at start-up, after a fall) is not the LIPFM of the gains.
+    push_guard : float
+        No window is fitted from a detected push until this long after it
+        [s], >= 0: a push is an external force that the fit would take for
+        a wrong torque gain (a 44 N, 0.1 s shove read as ``a x0.79`` and
+        closed the gate on the nominal robot); impulses need none, wrenches
+        last up to about 0.1 s.
 
     """
 
@@ -133,6 +139,7 @@ class AdaptationConfig:
     min_excitation: float = 3.0  # [-] windows of full torque
     significance: float = 2.0  # [-] standard errors
     height_band: float = 0.02  # [m]
+    push_guard: float = 0.12  # [s]
 
     def __post_init__(self):
         if not isinstance(self.enabled, bool):
@@ -143,7 +150,8 @@ class AdaptationConfig:
             object.__setattr__(self, name, _checks.real(f'AdaptationConfig.{name}',
                                                         getattr(self, name), InvalidParameter,
                                                         positive=True))
-        for name in ('settle', 'lag', 'min_change', 'min_excitation', 'significance'):
+        for name in ('settle', 'lag', 'min_change', 'min_excitation', 'significance',
+                     'push_guard'):
             object.__setattr__(self, name, _checks.real(f'AdaptationConfig.{name}',
                                                         getattr(self, name), InvalidParameter,
                                                         nonnegative=True))
@@ -205,6 +213,7 @@ class TorqueGainIdentifier:
         self._sigma = (math.inf, math.inf)  # standard errors of a, c
         self._last_sample = -math.inf
         self._last_stamp = None
+        self._paused_until = -math.inf  # [s] no window before (an external push acts)
         self.samples = 0
         self._sigma = (math.inf, math.inf)
         self._a, self._c, self._w2 = self._p0
@@ -326,6 +335,15 @@ class TorqueGainIdentifier:
                 impulse += h[4] * (b - a)
         return start, area, impulse
 
+    def pause(self, stamp: float) -> None:
+        """
+        A push was detected at ``stamp`` [s]: fit no window until ``push_guard`` after it.
+
+        The history is dropped, so that no later window spans the push either.
+        """
+        self._paused_until = max(self._paused_until, float(stamp) + self._cfg.push_guard)
+        self._history.clear()
+
     def update(self, stamp: float, state, tau: float) -> bool:
         """
         Add one tick: the estimate at ``stamp`` and the torque commanded then.
@@ -355,6 +373,9 @@ class TorqueGainIdentifier:
             return False
         self._last_stamp = stamp
         hist = self._history
+        if stamp < self._paused_until:
+            hist.clear()
+            return False
         hist.append(values)
         span = cfg.window + cfg.settle
         while len(hist) > 2 and hist[1][0] <= stamp - span:

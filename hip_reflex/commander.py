@@ -635,6 +635,8 @@ class Commander:
 
         if event is not None:
             self._deferred = None
+            if self._identifier is not None:
+                self._identifier.pause(event.stamp)  # the push's force is no torque gain
             self._plan(event)
         elif self._deferred is not None:
             ready = self._deferred_event(now, state)

@@ -276,6 +276,17 @@ class _Observer:
             msg.wrench.torque.y = float(push.torque_y)
             self.push_pub.publish(msg)
 
+    def reset_simulator(self, limit: float) -> None:
+        """Call ``/sim_bridge/reset`` (after a fall) and wait for the answer."""
+        from std_srvs.srv import Trigger
+        client = self.node.create_client(Trigger, '/sim_bridge/reset')
+        try:
+            if self.spin_until(client.service_is_ready, limit):
+                future = client.call_async(Trigger.Request())
+                self.spin_until(future.done, limit)
+        finally:
+            self.node.destroy_client(client)
+
     def close(self) -> None:
         self.executor.shutdown()
         self.node.destroy_node()
@@ -294,29 +305,47 @@ def _stop(proc: subprocess.Popen, timeout: float = 10.0) -> Optional[int]:
         return None
 
 
-def run_trial(push: Push, mode: str = 'realtime', controller: str = 'closed_loop',
-              stand: float = 3.0, after: float = 4.0, wall_limit: float = 90.0,
-              reflex_params: Optional[Dict[str, object]] = None,
-              sim_params: Optional[Dict[str, object]] = None,
-              omega: float = IDENTIFIED.omega, hold: float = 0.5) -> TrialResult:
+def run_trial(push: Push, **options) -> TrialResult:
     """
-    Run one trial (see the module docstring) and return its :class:`TrialResult`.
+    Run one push in a fresh launch (:func:`run_session` with one push).
+
+    Keyword arguments are those of :func:`run_session`.
+    """
+    return run_session([push], **options)[0]
+
+
+def run_session(pushes: Sequence[Push], mode: str = 'realtime',
+                controller: str = 'closed_loop', stand: float = 3.0, after: float = 4.0,
+                wall_limit: Optional[float] = None,
+                reflex_params: Optional[Dict[str, object]] = None,
+                sim_params: Optional[Dict[str, object]] = None,
+                omega: float = IDENTIFIED.omega, hold: float = 0.5) -> List[TrialResult]:
+    """
+    Push a running robot several times in one launch; return a result per push.
+
+    Before each push the robot stands for ``stand`` seconds (after the last
+    push's record, or after the reset that follows a fall: the observer then
+    calls ``/sim_bridge/reset`` as a user would).  Each result carries the
+    ground truth of its own push; the processes' exit codes, tracebacks, logs,
+    diagnostics and the reflex's final command are those of the whole launch
+    (the same objects in every result).
 
     Parameters
     ----------
-    push : Push
-        The push, sent once the robot has stood for ``stand``.
+    pushes : sequence of Push
+        The pushes, in order; at least one.
     mode : str
         ``'realtime'`` or ``'lockstep'`` (the simulator's ``mode``).
     controller : str
         ``primitive_generator.controller`` of the reflex (``'closed_loop'``,
         ``'lqr'``, ...).
     stand : float
-        Simulated time [s] the reflex holds the robot before the push, >= 0.
+        Simulated time [s] the reflex holds the robot before each push, >= 0.
     after : float
-        Simulated time [s] recorded after the push, > ``hold``.
-    wall_limit : float
-        Wall-clock bound [s] of the whole trial.
+        Simulated time [s] recorded after each push, > ``hold``.
+    wall_limit : float, optional
+        Wall-clock bound [s] of the whole session (default: 30 s plus 4 times
+        the simulated time).
     reflex_params, sim_params : dict, optional
         Extra ``-p name:=value`` for ``reflex_node`` (node-qualified names such
         as ``primitive_generator.enabled`` work as ``--ros-args -p``) and for
@@ -334,20 +363,26 @@ def run_trial(push: Push, mode: str = 'realtime', controller: str = 'closed_loop
         If a process exits early or the reflex never commands.
 
     """
+    pushes = list(pushes)
+    if not pushes or not all(isinstance(p, Push) for p in pushes):
+        raise ValueError(f'pushes must be a non-empty sequence of Push, got {pushes!r}')
     if mode not in ('realtime', 'lockstep'):
         raise ValueError(f"mode must be 'realtime' or 'lockstep', got {mode!r}")
+    if wall_limit is None:
+        wall_limit = 30.0 + 4.0 * len(pushes) * (stand + after)
     if not (stand >= 0.0 and after > hold > 0.0 and wall_limit > 0.0):
         raise ValueError(f'need stand >= 0, after > hold > 0, wall_limit > 0; got stand '
                          f'{stand!r}, after {after!r}, hold {hold!r}, wall {wall_limit!r}')
-    result = TrialResult(push=push, mode=mode, controller=controller)
+    results = [TrialResult(push=p, mode=mode, controller=controller) for p in pushes]
+    shared = results[0]
     started = time.monotonic()
     deadline = started + wall_limit
     commands = launch_commands(mode, controller, dict(reflex_params or {}),
                                dict(sim_params or {}))
     logs = {name: tempfile.TemporaryFile(mode='w+') for name in commands}
     procs = {}
+    windows = []  # (sent at [s sim], end of record [s sim]) per push
     observer = _Observer()
-    stopped_at = math.inf  # [s] sim time the reflex was stopped: the record ends there
     try:
         for name, argv in commands.items():
             procs[name] = subprocess.Popen(argv, stdout=logs[name], stderr=subprocess.STDOUT,
@@ -359,55 +394,68 @@ def run_trial(push: Push, mode: str = 'realtime', controller: str = 'closed_loop
         def sim_now():
             return observer.truth[-1][0] if observer.truth else -math.inf
 
-        # Running: commands flow and the foot is known; then stand for `stand` s.
+        def left():
+            return max(1.0, deadline - time.monotonic())
+
+        # Running: commands flow and the foot is known.
         if not observer.spin_until(lambda: not alive() or (
                 len(observer.commands) > 50 and math.isfinite(observer.last_foot_x)),
-                max(1.0, deadline - time.monotonic())) or not alive():
+                left()) or not alive():
             raise RuntimeError('the reflex never commanded the simulator' + _log_tail(logs))
-        stand_until = sim_now() + stand
-        observer.spin_until(lambda: not alive() or sim_now() >= stand_until,
-                            max(1.0, deadline - time.monotonic()))
-        if not alive():
-            raise RuntimeError('a process ended while standing' + _log_tail(logs))
-        observer.send(push)
-        sent_at = sim_now()
-        observer.spin_until(lambda: not alive() or sim_now() >= sent_at + after
-                            or (observer.truth and abs(observer.truth[-1][3]) > FALL_PITCH
-                                and sim_now() >= sent_at + 0.5),
-                            max(1.0, deadline - time.monotonic()))
+        for push in pushes:
+            stand_until = sim_now() + stand
+            observer.spin_until(lambda: not alive() or sim_now() >= stand_until, left())
+            if not alive():
+                raise RuntimeError('a process ended while standing' + _log_tail(logs))
+            observer.send(push)
+            sent_at = sim_now()
+            observer.spin_until(lambda: not alive() or sim_now() >= sent_at + after
+                                or (observer.truth and abs(observer.truth[-1][3]) > FALL_PITCH
+                                    and sim_now() >= sent_at + 0.5), left())
+            windows.append((sent_at, sim_now()))
+            last = observer.truth[-1]
+            if abs(last[3]) > FALL_PITCH or last[5] < FALL_COM_HEIGHT:
+                observer.reset_simulator(left())
+                reset_at = sim_now()
+                observer.spin_until(lambda: sim_now() > reset_at + 0.05, left())
         before_stop = len(observer.commands)
-        stopped_at = sim_now()
         # The user's Ctrl-C: the reflex first, so that its final command is seen.
-        result.exit_codes['reflex_node'] = _stop(procs['reflex_node'])
+        shared.exit_codes['reflex_node'] = _stop(procs['reflex_node'])
         observer.spin_for(0.3)
         if len(observer.commands) > before_stop:
-            result.final_command = observer.commands[-1][1]
-        result.exit_codes['sim_bridge'] = _stop(procs['sim_bridge'])
+            shared.final_command = observer.commands[-1][1]
+        shared.exit_codes['sim_bridge'] = _stop(procs['sim_bridge'])
     finally:
         for name, proc in procs.items():
-            if name not in result.exit_codes:
-                result.exit_codes[name] = _stop(proc)
+            if name not in shared.exit_codes:
+                shared.exit_codes[name] = _stop(proc)
         for name, log in logs.items():
             log.seek(0)
-            result.logs[name] = log.read()
+            shared.logs[name] = log.read()
             log.close()
-            result.tracebacks[name] = result.logs[name].count('Traceback')
-        result.wall_time = time.monotonic() - started
+            shared.tracebacks[name] = shared.logs[name].count('Traceback')
+        shared.wall_time = time.monotonic() - started
         observer.close()
-    result.push_stamp = _push_stamp(result.logs.get('sim_bridge', ''), push)
-    result.diagnostics = observer.diagnostics
-    result.max_speed = observer.max_speed
-    result.commands = observer.commands
-    result.truth = [r for r in observer.truth if math.isfinite(r[1]) and r[0] <= stopped_at]
-    _evaluate(result, omega, hold)
-    return result
+    stamps = _push_stamps(shared.logs.get('sim_bridge', ''))
+    truth = [r for r in observer.truth if math.isfinite(r[1])]
+    for k, result in enumerate(results):
+        result.exit_codes, result.tracebacks, result.logs = \
+            shared.exit_codes, shared.tracebacks, shared.logs
+        result.final_command, result.wall_time = shared.final_command, shared.wall_time
+        result.diagnostics = observer.diagnostics
+        result.max_speed = observer.max_speed
+        result.commands = observer.commands
+        if k < len(windows) and k < len(stamps):
+            result.push_stamp = stamps[k]
+            end = windows[k][1]
+            result.truth = [r for r in truth if result.push_stamp - 0.5 <= r[0] <= end]
+        _evaluate(result, omega, hold)
+    return results
 
 
-def _push_stamp(log: str, push: Push) -> float:
-    """Return the sim time the simulator logged for the push ('... at t = 3.456 s')."""
-    word = 'impulse' if push.kind == 'impulse' else 'push'
-    found = re.findall(rf'\]: {word}: .* at t = ([0-9.]+) s', log)
-    return float(found[-1]) if found else math.nan
+def _push_stamps(log: str) -> List[float]:
+    """Return the sim times the simulator logged for pushes ('... at t = 3.456 s'), in order."""
+    return [float(t) for t in re.findall(r'\]: (?:impulse|push): .* at t = ([0-9.]+) s', log)]
 
 
 def _evaluate(result: TrialResult, omega: float, hold: float) -> None:

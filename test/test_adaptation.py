@@ -373,3 +373,14 @@ def test_the_gate_ignores_windows_away_from_the_standing_height():
                                imu_stamp=t)
         com.tick(t, state)
     assert com.identifier.samples == 0 and com.model_trusted
+
+
+def test_no_window_is_fitted_while_a_detected_push_acts():
+    log = plant_log(A0, C0, W0)
+    ident = TorqueGainIdentifier(IDENTIFIED)
+    ident.pause(log[0][0])  # a push detected at the start of the log
+    fitted = [stamp for stamp, state, tau in log if ident.update(stamp, state, tau)]
+    guard = ident.config.push_guard
+    span = ident.config.window + ident.config.settle
+    # The first window ends a full window-plus-settle after the guard: none spans the push.
+    assert fitted and fitted[0] >= log[0][0] + guard + span - 1e-9
