@@ -307,10 +307,10 @@ class SimBridgeNode(Node):
         stamp = messages.stamp_from_nanoseconds(self._sim_time_ns)
         cfg = self.config
         # One message object per topic, refilled in place (cheaper than building).
-        # Order: /clock first (every clock_period_steps; a sim-time controller reading
-        # now() on the joint state sees tick k when it is published), the IMU before the joint state (a controller triggered by
-        # /joint_states usually has the IMU sample of the same tick; DDS does not
-        # order across topics), ground truth last.
+        # Order: /clock first (every clock_period_steps; a sim-time controller
+        # reading now() on the joint state then sees tick k), the IMU before the
+        # joint state (a controller triggered by /joint_states usually has the IMU
+        # sample of the same tick; DDS does not order across topics), ground truth last.
         sim_ns = self._sim_time_ns
         if force_clock or sim_ns - self._clock_published_ns >= \
                 cfg.clock_period_steps * self._time_step_ns:
