@@ -15,7 +15,8 @@ Four processes on this machine, one run:
   only once the IMU is in;
 - a bare *echo* node gets exactly the same messages with the same QoS
   (``qos_profile_sensor_data``) and does nothing but pair them by stamp and
-  republish ``[hip velocity, gyro y]`` (SingleThreadedExecutor, one node);
+  republish ``[hip velocity, gyro y]`` (``benchmarks/bare_echo.py``, one node, on
+  the same EventsExecutor as the reflex);
 - a *listener* process records the receive time of both answer streams
   (``time.perf_counter_ns``: CLOCK_MONOTONIC, one clock for all processes),
   so the driver's publishing never delays a receive time; it spins rclpy's
@@ -62,44 +63,6 @@ from machine import cpu_model
 
 REPO = Path(__file__).resolve().parents[1]
 JOINTS = ('left_hip', 'left_knee', 'right_hip', 'right_knee')
-
-ECHO_SOURCE = r"""
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Float64MultiArray
-
-rclpy.init()
-node = rclpy.create_node('bare_echo')
-pub = node.create_publisher(Float64MultiArray, '/echo/commands',
-                            QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
-last = {'joints': (None, 0.0), 'imu': (None, 0.0)}  # stream -> (stamp, value)
-
-
-def answer(stream, other, stamp, value):
-    # Pair by stamp like the reflex: answer once both messages of a stamp are in.
-    last[stream] = (stamp, value)
-    if last[other][0] == stamp:
-        hip, gyro = (value, last[other][1]) if stream == 'joints' else (last[other][1], value)
-        pub.publish(Float64MultiArray(data=[hip, gyro]))
-
-
-node.create_subscription(
-    JointState, '/joint_states',
-    lambda m: answer('joints', 'imu', (m.header.stamp.sec, m.header.stamp.nanosec),
-                     m.velocity[0]), qos_profile_sensor_data)
-node.create_subscription(
-    Imu, '/imu/data',
-    lambda m: answer('imu', 'joints', (m.header.stamp.sec, m.header.stamp.nanosec),
-                     m.angular_velocity.y), qos_profile_sensor_data)
-executor = SingleThreadedExecutor()
-executor.add_node(node)
-try:
-    executor.spin()
-except (KeyboardInterrupt, ExternalShutdownException):
-    pass
-"""
 
 LISTENER_SOURCE = r"""
 import array, json, os, sys, time
@@ -269,7 +232,8 @@ def run(seconds: float, push_every: int, push_rate: float, mode: str):
     env = dict(os.environ)
     env['PYTHONPATH'] = os.pathsep.join(p for p in (env.get('PYTHONPATH', ''), str(REPO)) if p)
     names = ('reflex', 'echo', 'listener')
-    argvs = (_reflex_argv(params), [sys.executable, '-c', ECHO_SOURCE],
+    echo = [sys.executable, str(Path(__file__).with_name('bare_echo.py')), '--executor', 'events']
+    argvs = (_reflex_argv(params), echo,
              [sys.executable, '-c', LISTENER_SOURCE, str(received_file)])
     logs = [open(tmp / f'{name}.log', 'wb') for name in names]
     procs = [subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT,

@@ -10,7 +10,8 @@ recovery is judged on the ground truth, and after a fall the observer resets
 the simulator.  Reported per case: pushes recovered of those sent, falls,
 median and p90 recovery time, and, over the session, the reflex's missed
 periods and late ticks, the model-gate closes of the online identification
-and the simulator's runaways.
+and the simulator's runaways; the median CPU share of ``reflex_node`` and
+``sim_bridge`` from each push to the end of its record (during the pushes).
 
 Cases: the paper's STB and UTB pushes and the trunk push of 1 rad/s as
 impulses, the STB and trunk pushes as wrenches, and pushes of the STB, ATB
@@ -73,27 +74,22 @@ def utb_limit(direction=(0.2, 0.5), iterations=7):
 
 def cases(fraction: float):
     """Return ``{name: Push}`` of every case."""
-    from hip_reflex.control_defaults import IDENTIFIED
-    from hip_reflex.live_trial import Push
-    from hip_reflex.robot_model import RobotModel
-    from sim_bridge.bridge_config import BridgeConfig
-    # A wrench for the simulator's push_duration T changes the CoM velocity by about
-    # F T / M (M: trunk and legs) and the pitch rate by tau T / J (J: the identified
-    # effective inertia, the legs swinging along).
-    mass, duration = RobotModel().total_mass, BridgeConfig().push_duration
+    from hip_reflex.live_trial import PAPER_PUSHES, Push
     x_limit, rate_limit = capture_limits()
     scale = utb_limit()
     return {
-        'STB': Push('impulse', 0.2, 0.0),
-        'UTB': Push('impulse', 0.2, 0.5),
-        'trunk': Push('impulse', 0.0, 1.0),
-        'STB wrench': Push('wrench', force_x=0.2 * mass / duration),
-        'trunk wrench': Push('wrench', torque_y=1.0 * IDENTIFIED.inertia / duration),
+        **PAPER_PUSHES,
         f'STB {fraction:g} limit': Push('impulse', fraction * x_limit, 0.0),
         f'ATB {fraction:g} limit': Push('impulse', 0.0, fraction * rate_limit),
         f'UTB {fraction:g} limit': Push('impulse', fraction * scale * 0.2,
                                         fraction * scale * 0.5),
     }
+
+
+def _median_cpu(results, process):
+    """Median CPU share [% of a core] of ``process`` over the pushes (push to record end)."""
+    shares = [r.cpu_percent[process] for r in results if process in r.cpu_percent]
+    return round(statistics.median(shares), 1) if shares else None
 
 
 def run_case(name, push, mode, trials):
@@ -112,6 +108,8 @@ def run_case(name, push, mode, trials):
            'late_ticks': shared.count('reflex_node', 'late_ticks'),
            'gate_closes': shared.count('primitive_generator', 'model_gate_closed'),
            'runaways': shared.count('sim_bridge', 'runaways'),
+           'reflex_cpu_pct': _median_cpu(results, 'reflex_node'),
+           'sim_cpu_pct': _median_cpu(results, 'sim_bridge'),
            'clean_exit': shared.clean_exit,
            'wall_s': round(time.monotonic() - started, 1)}
     for key in ('missed_periods', 'late_ticks', 'gate_closes', 'runaways'):

@@ -8,6 +8,12 @@ detector, commander at 1 kHz) over ``--seeds`` seeds of small sensor noise
 and prints the median and worst recovery time (ground truth, DESIGN.md 6),
 the falls, and the ratio to the tuned LQR.  ``--json PATH`` writes it all.
 
+The user's protocol: the robot stands for ``--stand`` seconds (3 by default)
+under the controller and is then pushed while it runs (the scenario's
+velocity change as an impulse; its 5 mm CoM offset is no push and is left
+out); the ATB scenario's trunk pitch is a state, not a push, and stays the
+reset perturbation.  ``--stand 0`` puts every push at reset (a cold start).
+
     PYTHONPATH=. .venv/bin/python benchmarks/bench_recovery.py [--seeds 7] [--json out.json]
 """
 
@@ -15,7 +21,7 @@ import argparse
 import json
 import math
 
-from hip_reflex.evaluation import controller_config, PAPER_SCENARIOS, run_episode
+from hip_reflex.evaluation import controller_config, PAPER_SCENARIOS, run_episode, Scenario
 from machine import cpu_model
 import numpy as np
 
@@ -30,7 +36,9 @@ def main():
     parser.add_argument('--first-seed', type=int, default=0,
                         help='seeds first-seed ... first-seed + seeds - 1')
     parser.add_argument('--controllers', default=','.join(CONTROLLERS))
-    parser.add_argument('--duration', type=float, default=4.0)
+    parser.add_argument('--duration', type=float, default=4.0, help='after the push [s]')
+    parser.add_argument('--stand', type=float, default=3.0,
+                        help='standing time before the push [s]; 0: push at reset')
     parser.add_argument('--json', default=None)
     args = parser.parse_args()
     from sim_bridge.plant import BipedPlant
@@ -40,11 +48,22 @@ def main():
             config = controller_config(controller)
             for name, scenario in PAPER_SCENARIOS.items():
                 times, falls = [], 0
+                running = args.stand > 0.0 and scenario.theta == 0.0 and scenario.x_dot != 0.0
                 for seed in range(args.first_seed, args.first_seed + args.seeds):
-                    r = run_episode(config, scenario, duration=args.duration, seed=seed,
-                                    plant=plant, record=False, stop_on_recovery=0.5)
+                    if running:
+                        r = run_episode(config, Scenario(f'{name} while standing'),
+                                        duration=args.stand + args.duration, seed=seed,
+                                        plant=plant, record=False, stop_on_recovery=0.5,
+                                        second_push=(args.stand, scenario.x_dot,
+                                                     scenario.theta_dot))
+                        pushed_at = args.stand
+                    else:
+                        r = run_episode(config, scenario, duration=args.duration, seed=seed,
+                                        plant=plant, record=False, stop_on_recovery=0.5)
+                        pushed_at = 0.0
                     falls += r.fallen
-                    times.append(math.inf if r.recovery_time is None else r.recovery_time)
+                    times.append(math.inf if r.recovery_time is None
+                                 else r.recovery_time - pushed_at)
                 results[(controller, name)] = {
                     'median': float(np.median(times)), 'worst': float(np.max(times)),
                     'times': times, 'falls': falls, 'recovered': sum(math.isfinite(t)
@@ -60,6 +79,7 @@ def main():
               f'{r["recovered"]:6d}/{args.seeds:<2d} {r["falls"]:5d} {ratio:6.2f}')
     if args.json:
         out = {'cpu': cpu_model(), 'seeds': args.seeds, 'first_seed': args.first_seed,
+               'stand_s': args.stand,
                'results': [dict(controller=c, scenario=s, **r) for (c, s), r in results.items()]}
         with open(args.json, 'w') as handle:
             json.dump(out, handle, indent=1)

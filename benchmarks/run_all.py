@@ -71,21 +71,27 @@ def main(argv=None):
     parser.add_argument('names', nargs='*',
                         help='benchmark stems, e.g. bench_solver (rerun these, keep the rest)')
     parser.add_argument('--out', type=Path, default=DOCS / 'benchmarks.md')
+    parser.add_argument('--from-json', action='append', default=[], metavar='NAME=PATH',
+                        help="take benchmark NAME's result from PATH (written by its own "
+                        '--json in a run of that script) instead of running it')
     args = parser.parse_args(argv)
+    given = dict(item.split('=', 1) for item in args.from_json)
     scripts = sorted(HERE.glob('bench_*.py'))
-    if args.names:
-        scripts = [s for s in scripts if s.stem in args.names]
+    if args.names or given:
+        scripts = [s for s in scripts if s.stem in args.names and s.stem not in given]
     results, failed = {}, []
     previous = args.out.with_suffix('.json')
-    if args.names and previous.exists():
+    if (args.names or given) and previous.exists():
         # Named benchmarks only: keep the other results of the last full run.
         results = json.loads(previous.read_text()).get('results', {})
+    for name, path in given.items():
+        results[name] = json.loads(Path(path).read_text())
     with tempfile.TemporaryDirectory() as tmp:
         for script in scripts:
             print(f'[bench] {script.stem} ...', flush=True)
             out = Path(tmp) / f'{script.stem}.json'
             run = subprocess.run([sys.executable, str(script), '--json', str(out)],
-                                 timeout=1800)
+                                 timeout=3600)
             if run.returncode != 0 or not out.exists():
                 failed.append(script.stem)
                 continue

@@ -344,6 +344,10 @@ class TorqueGainIdentifier:
         self._paused_until = max(self._paused_until, float(stamp) + self._cfg.push_guard)
         self._history.clear()
 
+    def interrupt(self) -> None:
+        """Drop the history: the next window starts after this (a tick that was not fed)."""
+        self._history.clear()
+
     def update(self, stamp: float, state, tau: float) -> bool:
         """
         Add one tick: the estimate at ``stamp`` and the torque commanded then.

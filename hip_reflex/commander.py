@@ -595,12 +595,18 @@ class Commander:
         """
         cmd = self._tick(now, state, event)
         ident = self._identifier
-        if (ident is not None and cmd.mode is not Mode.STALE and state is not None
+        if ident is None:
+            return cmd
+        # The LIPFM of the gains: fresh data, near the standing height (not settling at
+        # start-up, not on the ground), not the best effort of a robot beyond capture.
+        if (cmd.mode not in (Mode.STALE, Mode.UNRECOVERABLE) and state is not None
                 and self._finite(state)
                 and abs(state.z - self._model.com_height) <= ident.config.height_band):
             if ident.update(state.stamp, (state.x, state.x_dot, state.theta, state.theta_dot),
                             cmd.tau):
                 self._adapt()
+        else:
+            ident.interrupt()  # no window may span a tick that was not fed
         return cmd
 
     def _tick(self, now: float, state: Optional[EstimatedState],

@@ -68,6 +68,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help='run the nodes in this process instead of the installed '
                         'executables')
     parser.add_argument('--no-snapshots', action='store_true', help='skip the snapshot strips')
+    parser.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep',
+                        help="the simulator's mode (default: lockstep, deterministic)")
+    parser.add_argument('--reset-push', action='store_true',
+                        help="apply every push as the bridge's reset perturbation (a cold "
+                        'start) instead of pushing the standing robot')
     return parser
 
 
@@ -122,7 +127,8 @@ def run_demo(scenarios: Optional[Sequence[str]] = None,
              controllers: Optional[Sequence[str]] = None, push: Optional[Push] = None,
              out_dir=DEFAULT_OUT, duration: float = DEFAULT_DURATION, wall_limit: float = 90.0,
              gui: bool = False, launch: str = 'subprocess', snapshots: bool = True,
-             stream=sys.stdout) -> List[Episode]:
+             stream=sys.stdout, mode: str = 'lockstep',
+             protocol: str = 'push') -> List[Episode]:
     """
     Run the demo and write its outputs; return the episodes (rclpy is initialised here).
 
@@ -140,13 +146,14 @@ def run_demo(scenarios: Optional[Sequence[str]] = None,
     out = Path(out_dir)
     (out / 'bags').mkdir(parents=True, exist_ok=True)
     omega = _omega()
-    options = GraphOptions(duration=duration, wall_limit=wall_limit, launch=launch, gui=gui)
+    options = GraphOptions(duration=duration, wall_limit=wall_limit, launch=launch, gui=gui,
+                           mode=mode, protocol=protocol)
     owns_rclpy = not rclpy.ok()
     if owns_rclpy:
         rclpy.init()
     episodes: List[Episode] = []
     started = time.monotonic()
-    print(f'push_demo: {len(runs)} episodes through the ROS graph (sim_bridge lockstep + '
+    print(f'push_demo: {len(runs)} episodes through the ROS graph (sim_bridge {mode} + '
           f'reflex_node, ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}), '
           f'{duration:g} s each; output in {out}/', file=stream, flush=True)
     runner = GraphEpisodeRunner(options, out / 'logs')
@@ -193,9 +200,14 @@ def run_demo(scenarios: Optional[Sequence[str]] = None,
             plant.close()
     preamble = [
         f'Run on {time.strftime("%Y-%m-%d %H:%M:%S %Z")} through the ROS graph: `sim_bridge` '
-        f'(SEA biped, lockstep) and `reflex_node` ({launch}), {duration:g} s of simulated time '
-        "after each push, applied as the bridge's reset perturbation (the state right after "
-        'the push).',
+        f'(SEA biped, {mode}) and `reflex_node` ({launch}), {duration:g} s of simulated time '
+        'after each push. '
+        + ('The robot stood for 3 s under the reflex and was pushed while running: the '
+           "velocity change as an impulse on /sim_bridge/impulse; the ATB trunk pitch (a state, "
+           "not a push) as the bridge's reset perturbation."
+           if protocol == 'push' else
+           "Every push applied as the bridge's reset perturbation (the state right after the "
+           'push: a cold start).'),
         'Snapshot strips: the recorded ground truth (CoM offset and trunk pitch) replayed into '
         "a ROS-free BipedPlant and rendered with PyBullet's TinyRenderer.",
         f'Wall-clock time of the whole demo: {time.monotonic() - started:.0f} s.']
@@ -224,7 +236,8 @@ def main(argv=None) -> int:
         episodes = run_demo(args.scenarios, args.controllers, push, args.out, args.duration,
                             args.wall_limit, args.gui,
                             'inprocess' if args.inprocess else 'subprocess',
-                            not args.no_snapshots)
+                            not args.no_snapshots, mode=args.mode,
+                            protocol='reset' if args.reset_push else 'push')
     except ScenarioError as exc:
         print(f'push_demo: {exc}', file=sys.stderr)
         return 2

@@ -12,8 +12,14 @@ The driver here (one rclpy node on its own executor):
    publish (:class:`hip_reflex.bag_recorder.BagRecorder`, sim-time stamps);
 2. waits until the reflex is commanding, checks through the parameter
    services that the controller variant is really what the node runs;
-3. sets the push as the bridge's reset perturbation (``initial_*``) and calls
-   ``/sim_bridge/reset``: the robot is in the pushed state at once;
+3. lets the robot stand under the reflex for ``STAND`` seconds of simulated
+   time and pushes it while it runs, as a user does: the scenario's velocity
+   change as an impulse on ``/sim_bridge/impulse`` (its 5 mm CoM offset is
+   not a push and is left out).  A scenario with a trunk *pitch* (ATB: a
+   state, not a push) is set, as an extra, as the bridge's reset
+   perturbation (``initial_*``) with ``/sim_bridge/reset``: the robot is then
+   in the pushed state at once; ``GraphOptions.protocol = 'reset'`` does so
+   for every scenario;
 4. stops after ``duration`` of simulated time (or a fall), closes the bag,
    stops the processes (SIGINT to the group, then SIGKILL).
 
@@ -50,6 +56,7 @@ GRAPH_TOPICS = (
     ('/push', 'geometry_msgs/msg/WrenchStamped'),
     ('/sim_bridge/impulse', 'geometry_msgs/msg/TwistStamped'),
     ('/sim_bridge/ground_truth', 'nav_msgs/msg/Odometry'),
+    ('/sim_bridge/foot', 'geometry_msgs/msg/PointStamped'),
 )
 #: Namespaces of the reflex nodes' own outputs (recorded as discovered).
 REFLEX_PREFIXES = ('/reflex_node/', '/disturbance_classifier/', '/primitive_generator/',
@@ -59,8 +66,8 @@ REFLEX_NODES = ('reflex_node', 'disturbance_classifier', 'primitive_generator',
 #: Ground truth beyond these means fallen: the simulated biped's own limits.
 FALL_PITCH = FALL_PITCH_LIMIT  # [rad]
 FALL_HEIGHT = FALL_COM_HEIGHT  # [m]
-#: Standing time under the reflex before the push [s of sim time].
-SETTLE = 0.5
+#: Standing time under the reflex before the push [s of sim time] (the user's protocol).
+STAND = 3.0
 
 
 class GraphError(RuntimeError):
@@ -88,6 +95,12 @@ class GraphOptions:
         Open the PyBullet GUI in the bridge.
     sensor_timeout : float
         The reflex's (wall-clock) sensor timeout: generous on a loaded machine [s].
+    mode : {'lockstep', 'realtime'}
+        The simulator's mode (lockstep: deterministic, the default of the demo).
+    protocol : {'push', 'reset'}
+        ``'push'``: stand, then push while running (impulse); ``'reset'``: the
+        push as the reset perturbation (a cold start; the paper's ATB pitch
+        always is).
 
     """
 
@@ -96,6 +109,8 @@ class GraphOptions:
     launch: str = 'subprocess'
     gui: bool = False
     sensor_timeout: float = 0.5
+    mode: str = 'lockstep'
+    protocol: str = 'push'
 
 
 def _executable(name: str, module: str) -> List[str]:
@@ -280,6 +295,37 @@ class GraphEpisodeRunner:
             if declared[name] != wanted:
                 raise VariantNotApplicable(f'{name} is {declared[name]!r}, not {wanted!r}')
 
+    def _push(self, scenario: Scenario, procs, latest) -> float:
+        """Push the running robot; return the sim time of the push [s]."""
+        push = scenario.push
+        if self.options.protocol == 'push' and push.pitch == 0.0:
+            from geometry_msgs.msg import TwistStamped
+            from rclpy.qos import QoSProfile, ReliabilityPolicy
+            publisher = self.node.create_publisher(
+                TwistStamped, '/sim_bridge/impulse',
+                QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+            try:
+                self._spin_until(lambda: publisher.get_subscription_count() >= 1, 10.0, procs)
+                msg = TwistStamped()
+                msg.twist.linear.x = float(push.dx_dot)
+                msg.twist.angular.y = float(push.dtheta_dot)
+                before = latest['truth']
+                publisher.publish(msg)
+                # The first state after the impulse is the pushed one (1 ms resolution).
+                self._spin_until(lambda: latest['truth'] > before, 10.0, procs)
+                return before
+            finally:
+                self.node.destroy_publisher(publisher)
+        self._set_push(scenario, procs)
+        from std_srvs.srv import Trigger
+        result = self._call(Trigger, '/sim_bridge/reset', Trigger.Request(), procs=procs)
+        if not result.success:
+            raise GraphError(f'/sim_bridge/reset failed: {result.message}')
+        match = re.search(r'at t = ([0-9.]+) s', result.message)
+        if match is None:
+            raise GraphError(f'cannot read the reset time from {result.message!r}')
+        return float(match.group(1))
+
     def _set_push(self, scenario: Scenario, procs) -> None:
         from rcl_interfaces.srv import SetParameters
         from rclpy.parameter import Parameter
@@ -299,7 +345,10 @@ class GraphEpisodeRunner:
         opts = self.options
         # A lockstep timeout far above the reflex's tick on a loaded machine: the
         # bridge waits for the command instead of stepping without it (deterministic).
-        bridge_params = {'mode': 'lockstep', 'lockstep_timeout': 1.0, 'gui': opts.gui}
+        # /clock every step: the recorder times the commands (no stamp) by their receive
+        # time on the simulated clock, which must not be coarser than a tick.
+        bridge_params = {'mode': opts.mode, 'lockstep_timeout': 1.0, 'gui': opts.gui,
+                         'clock_period_steps': 1}
         reflex_params = {'use_sim_time': True, 'sensor_timeout': opts.sensor_timeout}
         reflex_params.update(variant.parameters)
         params_file = reflex_params_file()
@@ -400,8 +449,7 @@ class GraphEpisodeRunner:
                                                    on_command, qos)]
             limit = opts.wall_limit
             try:
-                ready = self._spin_until(lambda: latest['commands'] > SETTLE * 1000,
-                                         limit / 2, procs)
+                ready = self._spin_until(lambda: latest['commands'] > 50, limit / 2, procs)
             except GraphError as exc:
                 if 'reflex_node exited with code 2' in str(exc):
                     raise VariantNotApplicable(f'reflex_node refused {dict(variant.parameters)}'
@@ -415,15 +463,10 @@ class GraphEpisodeRunner:
             for topic, type_name in GRAPH_TOPICS:
                 recorder.add(topic, type_name)
             recorder.add_discovered(REFLEX_PREFIXES)
-            self._set_push(scenario, procs)
-            from std_srvs.srv import Trigger
-            result = self._call(Trigger, '/sim_bridge/reset', Trigger.Request(), procs=procs)
-            if not result.success:
-                raise GraphError(f'/sim_bridge/reset failed: {result.message}')
-            match = re.search(r'at t = ([0-9.]+) s', result.message)
-            if match is None:
-                raise GraphError(f'cannot read the reset time from {result.message!r}')
-            reset_stamp = float(match.group(1))
+            stand_until = latest['truth'] + STAND
+            self._spin_until(lambda: latest['truth'] >= stand_until,
+                             max(5.0, limit - (time.monotonic() - started)), procs)
+            reset_stamp = self._push(scenario, procs, latest)
             recorder.add_discovered(REFLEX_PREFIXES)  # outputs created on the first push
             fall = {'at': None}
 

@@ -15,8 +15,10 @@ Reads, with ``mcap_ros2``'s decoder (:func:`hip_reflex.bag.read_topics`):
   bridge's ``fallen`` flag.
 
 Times are taken from the header stamps (simulated time) relative to the push.
-The foot does not slip (mu = 0.8), so the CoM relative to the foot is the CoM
-x minus the foot x implied by the pushed state: ``x(t) = X(t) - (X(0) - dx)``.
+The CoM relative to the foot is the CoM x minus the foot x of
+``/sim_bridge/foot`` (recorded since the demo pushes a running robot); in an
+older bag without it, the foot x implied by the pushed state (the foot does
+not slip at mu = 0.8): ``x(t) = X(t) - (X(0) - dx)``.
 """
 
 import math
@@ -73,10 +75,13 @@ def episode_from_bag(path, scenario, controller: str, push_stamp: float, omega: 
     solve_us, kind, fallen = math.nan, None, False
     topics = ['/sim_bridge/ground_truth', '/effort_controller/commands',
               '/disturbance_classifier/disturbance', '/primitive_generator/plan',
-              '/diagnostics']
+              '/diagnostics', '/sim_bridge/foot']
+    foot = {}  # stamp [s] -> foot x [m]
     last_command_stamp = None
     for topic, log_ns, msg in read_topics(path, topics):
-        if topic == '/sim_bridge/ground_truth':
+        if topic == '/sim_bridge/foot':
+            foot[round(_stamp(msg.header), 6)] = msg.point.x
+        elif topic == '/sim_bridge/ground_truth':
             t = _stamp(msg.header)
             if t >= t0:
                 p, v = msg.pose.pose.position, msg.twist.twist.linear
@@ -115,10 +120,18 @@ def episode_from_bag(path, scenario, controller: str, push_stamp: float, omega: 
     if not truth:
         episode.note = 'no ground truth after the push'
         return episode
-    foot_x = truth[0][1] - scenario.push.dx
     t, x, x_dot, theta, theta_dot, z = zip(*truth)
-    episode.set_truth([v - push_stamp for v in t], [v - foot_x for v in x], x_dot, theta,
-                      theta_dot, z)
+    if foot:
+        feet = [foot.get(round(v, 6), math.nan) for v in t]
+        last = next((f for f in feet if not math.isnan(f)), math.nan)
+        relative = []
+        for xv, f in zip(x, feet):
+            last = f if not math.isnan(f) else last  # a foot sample lost: the one before
+            relative.append(xv - last)
+    else:
+        foot_x = truth[0][1] - scenario.push.dx
+        relative = [v - foot_x for v in x]
+    episode.set_truth([v - push_stamp for v in t], relative, x_dot, theta, theta_dot, z)
     if commands:
         ct, tau = zip(*commands)
         episode.set_commands([v - push_stamp for v in ct], tau)

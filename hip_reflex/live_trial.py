@@ -88,6 +88,25 @@ class Push:
         return f'wrench (F_x {self.force_x:g} N, tau_y {self.torque_y:g} N m)'
 
 
+def _paper_pushes():
+    """The paper's pushes (section 5) on a standing robot, as impulses and as wrenches."""
+    from hip_reflex.robot_model import RobotModel
+    from sim_bridge.bridge_config import BridgeConfig
+    # A wrench held for the simulator's push_duration T changes the CoM velocity by about
+    # F T / M (M: trunk and legs) and the pitch rate by tau T / J (J: the identified
+    # effective inertia, the legs swinging along).
+    mass, duration = RobotModel().total_mass, BridgeConfig().push_duration
+    return {'STB': Push('impulse', 0.2, 0.0), 'UTB': Push('impulse', 0.2, 0.5),
+            'trunk': Push('impulse', 0.0, 1.0),
+            'STB wrench': Push('wrench', force_x=0.2 * mass / duration),
+            'trunk wrench': Push('wrench', torque_y=1.0 * IDENTIFIED.inertia / duration)}
+
+
+#: The paper's STB and UTB pushes (0.2 m/s; 0.5 rad/s) and a trunk push of 1 rad/s as
+#: impulses, and the STB and trunk pushes as wrenches of the simulator's push_duration.
+PAPER_PUSHES: Dict[str, Push] = _paper_pushes()
+
+
 @dataclass
 class TrialResult:
     """What one trial measured (times in simulated seconds unless named ``wall``)."""
@@ -107,6 +126,7 @@ class TrialResult:
     exit_codes: Dict[str, Optional[int]] = field(default_factory=dict)
     tracebacks: Dict[str, int] = field(default_factory=dict)
     logs: Dict[str, str] = field(default_factory=dict)
+    cpu_percent: Dict[str, float] = field(default_factory=dict)  # per process, this push
     wall_time: float = 0.0  # [s]
 
     @property
@@ -293,6 +313,15 @@ class _Observer:
         self._rclpy.try_shutdown(context=self.context)
 
 
+def _cpu_seconds(pid: int) -> float:
+    """Return the user + system CPU time [s] of a process (``/proc/<pid>/stat``; 0 if gone)."""
+    try:
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+    except (OSError, IndexError, ValueError):
+        return 0.0
+
+
 def _stop(proc: subprocess.Popen, timeout: float = 10.0) -> Optional[int]:
     """SIGINT the process (by its id), wait; SIGKILL if it does not end. Return its code."""
     if proc.poll() is None:
@@ -382,6 +411,7 @@ def run_session(pushes: Sequence[Push], mode: str = 'realtime',
     logs = {name: tempfile.TemporaryFile(mode='w+') for name in commands}
     procs = {}
     windows = []  # (sent at [s sim], end of record [s sim]) per push
+    cpu_shares = []  # per push: {process: CPU share [% of a core] from push to record end}
     observer = _Observer()
     try:
         for name, argv in commands.items():
@@ -407,12 +437,17 @@ def run_session(pushes: Sequence[Push], mode: str = 'realtime',
             observer.spin_until(lambda: not alive() or sim_now() >= stand_until, left())
             if not alive():
                 raise RuntimeError('a process ended while standing' + _log_tail(logs))
+            cpu_before = {n: _cpu_seconds(p.pid) for n, p in procs.items()}
+            wall_before = time.monotonic()
             observer.send(push)
             sent_at = sim_now()
             observer.spin_until(lambda: not alive() or sim_now() >= sent_at + after
                                 or (observer.truth and abs(observer.truth[-1][3]) > FALL_PITCH
                                     and sim_now() >= sent_at + 0.5), left())
             windows.append((sent_at, sim_now()))
+            wall = max(time.monotonic() - wall_before, 1e-9)
+            cpu_shares.append({n: 100.0 * (_cpu_seconds(p.pid) - cpu_before[n]) / wall
+                               for n, p in procs.items()})
             last = observer.truth[-1]
             if abs(last[3]) > FALL_PITCH or last[5] < FALL_COM_HEIGHT:
                 observer.reset_simulator(left())
@@ -445,6 +480,8 @@ def run_session(pushes: Sequence[Push], mode: str = 'realtime',
         result.diagnostics = observer.diagnostics
         result.max_speed = observer.max_speed
         result.commands = observer.commands
+        if k < len(cpu_shares):
+            result.cpu_percent = cpu_shares[k]
         if k < len(windows) and k < len(stamps):
             result.push_stamp = stamps[k]
             end = windows[k][1]

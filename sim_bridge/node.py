@@ -9,7 +9,7 @@ topic                           type                           direction
 ``/joint_states``               sensor_msgs/JointState         out, every control period
 ``/imu/data``                   sensor_msgs/Imu                out, every control period
 ``/clock``                      rosgraph_msgs/Clock            out, every control period
-``/sim_bridge/ground_truth``    nav_msgs/Odometry              out, every control period
+``/sim_bridge/ground_truth``    nav_msgs/Odometry              out, every period (if heard)
 ``/sim_bridge/foot``            geometry_msgs/PointStamped     out, every period (if heard)
 ``/diagnostics``                diagnostic_msgs/DiagnosticArray out, ``diagnostics_period``
 ``/effort_controller/commands`` std_msgs/Float64MultiArray     in, ``data[i]`` -> joints[i]
@@ -192,6 +192,7 @@ class SimBridgeNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
 
         self._joint_msg, self._imu_msg = JointState(), Imu()
+        self._variances = (None, None)  # (config, ImuVariances) of the IMU message
         self._truth_msg, self._clock_msg = Odometry(), ClockMsg()
         self._joint_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
         self._imu_pub = self.create_publisher(Imu, 'imu/data', STATE_QOS)
@@ -317,17 +318,19 @@ class SimBridgeNode(Node):
             self._clock_published_ns = sim_ns
             self._clock_msg.clock = stamp
             self._clock_pub.publish(self._clock_msg)
+        if self._variances[0] is not cfg:  # built once per configuration
+            self._variances = (cfg, messages.ImuVariances(
+                cfg.imu_orientation_variance, cfg.imu_angular_velocity_variance,
+                cfg.imu_linear_acceleration_variance))
         self._imu_pub.publish(messages.imu_message(
-            obs.imu, stamp, cfg.imu_frame_id,
-            messages.ImuVariances(cfg.imu_orientation_variance,
-                                  cfg.imu_angular_velocity_variance,
-                                  cfg.imu_linear_acceleration_variance),
-            out=self._imu_msg))
+            obs.imu, stamp, cfg.imu_frame_id, self._variances[1], out=self._imu_msg))
         self._joint_pub.publish(messages.joint_state_message(
             obs.joints, stamp, cfg.joints, out=self._joint_msg))
-        self._truth_pub.publish(messages.ground_truth_message(
-            obs.truth, stamp, cfg.world_frame_id, cfg.com_frame_id, out=self._truth_msg))
-        if self._foot_pub.get_subscription_count():  # a publish costs ~25 us even unheard
+        # The evaluation topics only while heard: a publish costs ~25 us even unheard.
+        if self._truth_pub.get_subscription_count():
+            self._truth_pub.publish(messages.ground_truth_message(
+                obs.truth, stamp, cfg.world_frame_id, cfg.com_frame_id, out=self._truth_msg))
+        if self._foot_pub.get_subscription_count():
             foot = self._foot_msg
             foot.header.stamp = stamp
             foot.header.frame_id = cfg.world_frame_id

@@ -384,3 +384,19 @@ def test_no_window_is_fitted_while_a_detected_push_acts():
     span = ident.config.window + ident.config.settle
     # The first window ends a full window-plus-settle after the guard: none spans the push.
     assert fitted and fitted[0] >= log[0][0] + guard + span - 1e-9
+
+
+def test_a_best_effort_and_the_fall_that_follows_are_never_fitted():
+    com = adaptive_commander(cold_samples=0)  # no cold-start wait: the best effort at once
+    event = DisturbanceEvent(stamp=0.0, state=None, initial=LipfmState(0.0, 0.6, 0.0, 0.0),
+                             s0=0.6, case=2, kind='STB', sign=1, recoverable=False,
+                             margin=-0.3, trigger='test', classification=None)
+    cmd = com.tick(0.0, estimate(0.0, x_dot=0.6), event)
+    assert cmd.mode is Mode.UNRECOVERABLE
+    for k in range(1, 300):  # the saturated bang while the robot falls: never fitted
+        t = k * DT
+        cmd = com.tick(t, estimate(t, x=0.6 * t, x_dot=0.6 + 3.0 * t, theta=-2.0 * t * t,
+                                   theta_dot=-4.0 * t), None)
+        if cmd.mode is not Mode.UNRECOVERABLE:
+            break
+    assert com.identifier.samples == 0 and com.model_trusted

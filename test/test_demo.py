@@ -62,3 +62,22 @@ def test_demo_in_process_writes_report_pictures_and_a_complete_bag(tmp_path):
     md = (out / 'report.md').read_text()
     assert '| ATB | lqr |' in md and 'pitch = 0.75 rad' in md
     assert not math.isnan(episode.wall_time)
+
+
+def test_demo_pushes_the_standing_robot_while_it_runs(tmp_path):
+    pytest.importorskip('rclpy')
+    pytest.importorskip('pybullet')
+    from hip_reflex.bag import read_topics
+    out = tmp_path / 'demo'
+    (episode,) = run_demo(['STB'], ['lqr'], out_dir=out, duration=0.6, wall_limit=60.0,
+                          launch='inprocess', stream=io.StringIO(), snapshots=False)
+    # The robot stood (CoM over the foot, at rest) and then got the impulse of 0.2 m/s.
+    assert abs(episode.x[0]) < 2e-3 and abs(episode.theta[0]) < 0.01
+    assert episode.x_dot[3] == pytest.approx(0.2, abs=0.03)
+    bag = out / 'bags' / 'STB_lqr.mcap'
+    impulses = list(read_topics(bag, ['/sim_bridge/impulse']))
+    assert len(impulses) == 1 and impulses[0][2].twist.linear.x == pytest.approx(0.2)
+    truth = [m for _, _, m in read_topics(bag, ['/sim_bridge/ground_truth'])]
+    first = truth[0].header.stamp.sec + 1e-9 * truth[0].header.stamp.nanosec
+    # Pushed after standing for 3 s under the reflex, not at reset (log time: sim time).
+    assert impulses[0][1] * 1e-9 - first >= 2.9

@@ -423,3 +423,24 @@ def test_new_push_during_a_primitive_is_replanned_from_its_state(rig):
         assert len(out) == 1
         expected = mean_torque((t_stb / 4, 3 * t_stb / 4, t_stb), 1, 20.0, k * DT, (k + 1) * DT)
         assert -2 * out[0][0] == pytest.approx(expected, abs=1e-6)
+
+
+def test_one_clock_subscription_serves_all_four_nodes():
+    from rosgraph_msgs.msg import Clock
+    reflex, h = make(use_sim_time=True)
+    try:
+        assert reflex.count_subscribers('/clock') == 1  # not one per node
+        pub = h.node.create_publisher(Clock, '/clock', 10)
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = 123, 456000000
+        assert h.spin_until(lambda: pub.get_subscription_count() >= 1, 5.0)
+        nodes = reflex.nodes()
+
+        def all_read_it():
+            pub.publish(msg)
+            return all(n.get_clock().now().nanoseconds == 123456000000 for n in nodes)
+        assert h.spin_until(all_read_it, 5.0)
+    finally:
+        h.close()
+        for node in reflex.nodes():
+            node.destroy_node()

@@ -54,6 +54,7 @@ class ReflexNode(Node):
                                command_source=self.generator.last_command, **kwargs)
         self.generator.link_lqr_gain(lambda: self.lqr.config.gain,
                                      lambda: (self.lqr.config.q, self.lqr.config.r))
+        self._share_time_source()
         self.commands_per_tick_violations = 0
         #: Set to a list (or deque) to record ``(stamp, commander, efforts)`` per tick,
         #: commander ``'primitive'`` or ``'lqr'`` (for tests and tools; None: off).
@@ -64,6 +65,23 @@ class ReflexNode(Node):
             lambda: self.parameters.config.tick, self.diagnostics, self._on_tick,
             self._on_stale, self._on_resume)
         self.diagnostics.set_level(diag.OK, 'running')
+
+    def _share_time_source(self) -> None:
+        """
+        Give the three stages this node's clock source: one ``/clock`` subscription.
+
+        With ``use_sim_time`` rclpy subscribes ``/clock`` in Python once per
+        node; four subscriptions cost this process about 10 % of a core even
+        at 100 Hz (benchmarks/bench_resources.py).  The stages' clocks are
+        attached to this node's time source instead, so ``use_sim_time`` of
+        ``reflex_node`` decides for all four (the launch file and the YAML set
+        it for every node alike).  rclpy has no public accessor of a node's
+        time source, hence ``_time_source``.
+        """
+        source = self._time_source
+        for stage in (self.classifier, self.generator, self.lqr):
+            stage._time_source.detach_node()
+            source.attach_clock(stage.get_clock())
 
     def nodes(self):
         """Return the four nodes to add to the executor."""
