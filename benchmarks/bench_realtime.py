@@ -144,7 +144,7 @@ def main(argv=None) -> int:
             row = run_case(name, table[name], mode, args.trials)
             rows.append(row)
             print(' | '.join(f'{k} {v}' for k, v in row.items()), flush=True)
-    result = {'title': 'Pushes recovered in the user\'s protocol (standing 3 s, pushed '
+    result = {'title': "Pushes recovered in the user's protocol (standing 3 s, pushed "
                        'while running; real time and lockstep)',
               'command': 'python benchmarks/bench_realtime.py ' + ' '.join(sys.argv[1:]),
               'cpu': cpu_model(), 'cores': os.cpu_count(), 'trials': args.trials,

@@ -337,7 +337,7 @@ class TorqueGainIdentifier:
 
     def pause(self, stamp: float) -> None:
         """
-        A push was detected at ``stamp`` [s]: fit no window until ``push_guard`` after it.
+        Fit no window until ``push_guard`` after a push detected at ``stamp`` [s].
 
         The history is dropped, so that no later window spans the push either.
         """

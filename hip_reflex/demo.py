@@ -203,8 +203,8 @@ def run_demo(scenarios: Optional[Sequence[str]] = None,
         f'(SEA biped, {mode}) and `reflex_node` ({launch}), {duration:g} s of simulated time '
         'after each push. '
         + ('The robot stood for 3 s under the reflex and was pushed while running: the '
-           "velocity change as an impulse on /sim_bridge/impulse; the ATB trunk pitch (a state, "
-           "not a push) as the bridge's reset perturbation."
+           'velocity change as an impulse on /sim_bridge/impulse; the ATB trunk pitch (a '
+           "state, not a push) as the bridge's reset perturbation."
            if protocol == 'push' else
            "Every push applied as the bridge's reset perturbation (the state right after the "
            'push: a cold start).'),

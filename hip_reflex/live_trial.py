@@ -89,7 +89,7 @@ class Push:
 
 
 def _paper_pushes():
-    """The paper's pushes (section 5) on a standing robot, as impulses and as wrenches."""
+    """Return the paper's pushes (section 5) on a standing robot, as impulses and wrenches."""
     from hip_reflex.robot_model import RobotModel
     from sim_bridge.bridge_config import BridgeConfig
     # A wrench held for the simulator's push_duration T changes the CoM velocity by about
