@@ -118,7 +118,8 @@ class TrialResult:
     recovery_time: Optional[float] = None  # [s] from the push; None: not recovered
     fell: bool = False
     peak_pitch: float = math.nan  # [rad] |theta| after the push
-    max_speed: float = 0.0  # [m/s] largest |CoM velocity| seen
+    max_speed: float = 0.0  # [m/s] largest |CoM velocity| seen (the whole launch)
+    max_height: float = 0.0  # [m] highest CoM seen (the whole launch)
     truth: List[Tuple[float, float, float, float, float, float]] = field(default_factory=list)
     commands: List[Tuple[float, Tuple[float, ...]]] = field(default_factory=list)
     diagnostics: Dict[str, List[Tuple[int, str, Dict[str, str]]]] = field(default_factory=dict)
@@ -228,6 +229,7 @@ class _Observer:
         self.commands = []  # (wall, efforts)
         self.diagnostics = {}
         self.max_speed = 0.0
+        self.max_height = 0.0
         self.node.create_subscription(Odometry, '/sim_bridge/ground_truth', self._on_truth,
                                       reliable)
         self.node.create_subscription(PointStamped, '/sim_bridge/foot', self._on_foot,
@@ -253,10 +255,8 @@ class _Observer:
         self.truth.append((t, x_rel, v.x, 2.0 * math.atan2(q.y, q.w), msg.twist.twist.angular.y,
                            p.z))
         speed = math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)
-        if math.isfinite(speed):
-            self.max_speed = max(self.max_speed, speed)
-        else:
-            self.max_speed = math.inf
+        self.max_speed = max(self.max_speed, speed) if math.isfinite(speed) else math.inf
+        self.max_height = max(self.max_height, p.z) if math.isfinite(p.z) else math.inf
 
     def _on_foot(self, msg) -> None:
         self.last_foot_x = msg.point.x
@@ -348,7 +348,8 @@ def run_session(pushes: Sequence[Push], mode: str = 'realtime',
                 wall_limit: Optional[float] = None,
                 reflex_params: Optional[Dict[str, object]] = None,
                 sim_params: Optional[Dict[str, object]] = None,
-                omega: float = IDENTIFIED.omega, hold: float = 0.5) -> List[TrialResult]:
+                omega: float = IDENTIFIED.omega, hold: float = 0.5,
+                on_ground: float = 0.0) -> List[TrialResult]:
     """
     Push a running robot several times in one launch; return a result per push.
 
@@ -383,6 +384,9 @@ def run_session(pushes: Sequence[Push], mode: str = 'realtime',
         ``omega`` [1/s] of ``S = omega x + x_dot`` in the recovery test.
     hold : float
         The recovery test must hold for this long at the end [s].
+    on_ground : float
+        After a fall, the robot lies on the ground (the reflex running) for
+        this long [s of sim time] before the reset.
 
     Raises
     ------
@@ -398,7 +402,7 @@ def run_session(pushes: Sequence[Push], mode: str = 'realtime',
     if mode not in ('realtime', 'lockstep'):
         raise ValueError(f"mode must be 'realtime' or 'lockstep', got {mode!r}")
     if wall_limit is None:
-        wall_limit = 30.0 + 4.0 * len(pushes) * (stand + after)
+        wall_limit = 30.0 + 4.0 * len(pushes) * (stand + after + on_ground)
     if not (stand >= 0.0 and after > hold > 0.0 and wall_limit > 0.0):
         raise ValueError(f'need stand >= 0, after > hold > 0, wall_limit > 0; got stand '
                          f'{stand!r}, after {after!r}, hold {hold!r}, wall {wall_limit!r}')
@@ -450,6 +454,8 @@ def run_session(pushes: Sequence[Push], mode: str = 'realtime',
                                for n, p in procs.items()})
             last = observer.truth[-1]
             if abs(last[3]) > FALL_PITCH or last[5] < FALL_COM_HEIGHT:
+                lying_until = sim_now() + on_ground
+                observer.spin_until(lambda: not alive() or sim_now() >= lying_until, left())
                 observer.reset_simulator(left())
                 reset_at = sim_now()
                 observer.spin_until(lambda: sim_now() > reset_at + 0.05, left())
@@ -478,7 +484,7 @@ def run_session(pushes: Sequence[Push], mode: str = 'realtime',
             shared.exit_codes, shared.tracebacks, shared.logs
         result.final_command, result.wall_time = shared.final_command, shared.wall_time
         result.diagnostics = observer.diagnostics
-        result.max_speed = observer.max_speed
+        result.max_speed, result.max_height = observer.max_speed, observer.max_height
         result.commands = observer.commands
         if k < len(cpu_shares):
             result.cpu_percent = cpu_shares[k]

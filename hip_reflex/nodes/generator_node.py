@@ -63,7 +63,7 @@ from hip_reflex.commander import Commander, CommanderConfig, Mode
 from hip_reflex.control_defaults import lqr_gain, TUNED_Q, TUNED_R
 from hip_reflex.detector import DisturbanceEvent
 from hip_reflex.nodes import diagnostics as diag
-from hip_reflex.nodes.commands import CommandOutput, efforts_for
+from hip_reflex.nodes.commands import CommandOutput
 from hip_reflex.nodes.conversions import duration_to_msg, make_estimator, stamp_to_msg
 from hip_reflex.nodes.params import ParameterRejected, ParamSpec, ValidatedParameters
 from hip_reflex.nodes.report import DisturbanceReport
@@ -440,7 +440,7 @@ class PrimitiveGenerator(Node):
                 self._finish()
             return False
         self._publish_new_plan(cmd, est)
-        self.command.publish(self._efforts(tick, cmd.tau), self.config.shared.model)
+        self.command.publish(cmd.efforts, self.config.shared.model)  # the Commander's
         return True
 
     def _publish_new_plan(self, cmd, est) -> None:
@@ -520,10 +520,6 @@ class PrimitiveGenerator(Node):
                                        'a step')
         elif self.diagnostics.level != diag.STALE:
             self.diagnostics.set_level(diag.OK, 'standing: no primitive')
-
-    def _efforts(self, tick, tau: float):
-        config = self.config.shared
-        return efforts_for(config.model, tau, tick.estimate, config.height_gains)
 
     # ------------------------------------------------------------------ outputs
     def _publish_active(self, active: bool) -> None:
