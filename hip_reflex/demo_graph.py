@@ -295,27 +295,22 @@ class GraphEpisodeRunner:
             if declared[name] != wanted:
                 raise VariantNotApplicable(f'{name} is {declared[name]!r}, not {wanted!r}')
 
-    def _push(self, scenario: Scenario, procs, latest) -> float:
+    def _push(self, scenario: Scenario, procs, latest, publisher) -> float:
         """Push the running robot; return the sim time of the push [s]."""
         push = scenario.push
         if self.options.protocol == 'push' and push.pitch == 0.0:
             from geometry_msgs.msg import TwistStamped
-            from rclpy.qos import QoSProfile, ReliabilityPolicy
-            publisher = self.node.create_publisher(
-                TwistStamped, '/sim_bridge/impulse',
-                QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
-            try:
-                self._spin_until(lambda: publisher.get_subscription_count() >= 1, 10.0, procs)
-                msg = TwistStamped()
-                msg.twist.linear.x = float(push.dx_dot)
-                msg.twist.angular.y = float(push.dtheta_dot)
-                before = latest['truth']
-                publisher.publish(msg)
-                # The first state after the impulse is the pushed one (1 ms resolution).
-                self._spin_until(lambda: latest['truth'] > before, 10.0, procs)
-                return before
-            finally:
-                self.node.destroy_publisher(publisher)
+            if not self._spin_until(lambda: publisher.get_subscription_count() >= 1, 10.0,
+                                    procs):
+                raise GraphError('sim_bridge does not subscribe /sim_bridge/impulse')
+            msg = TwistStamped()
+            msg.twist.linear.x = float(push.dx_dot)
+            msg.twist.angular.y = float(push.dtheta_dot)
+            before = latest['truth']
+            publisher.publish(msg)
+            # The first state after the impulse is the pushed one (1 ms resolution).
+            self._spin_until(lambda: latest['truth'] > before, 10.0, procs)
+            return before
         self._set_push(scenario, procs)
         from std_srvs.srv import Trigger
         result = self._call(Trigger, '/sim_bridge/reset', Trigger.Request(), procs=procs)
@@ -463,10 +458,17 @@ class GraphEpisodeRunner:
             for topic, type_name in GRAPH_TOPICS:
                 recorder.add(topic, type_name)
             recorder.add_discovered(REFLEX_PREFIXES)
+            if not self._spin_until(lambda: math.isfinite(latest['truth']), 10.0, procs):
+                raise GraphError('no ground truth from sim_bridge within 10 s')
+            # The impulse publisher is made before the stand, so that discovery is complete
+            # (a message sent right after the first match can be lost).
+            from geometry_msgs.msg import TwistStamped
+            impulse = self.node.create_publisher(TwistStamped, '/sim_bridge/impulse', qos)
+            watch.append(impulse)
             stand_until = latest['truth'] + STAND
             self._spin_until(lambda: latest['truth'] >= stand_until,
                              max(5.0, limit - (time.monotonic() - started)), procs)
-            reset_stamp = self._push(scenario, procs, latest)
+            reset_stamp = self._push(scenario, procs, latest, impulse)
             recorder.add_discovered(REFLEX_PREFIXES)  # outputs created on the first push
             fall = {'at': None}
 
@@ -479,8 +481,11 @@ class GraphEpisodeRunner:
 
             self._spin_until(finished, max(5.0, limit - (time.monotonic() - started)), procs)
             self._spin_until(lambda: False, 0.1)  # drain what is in flight
-            for sub in watch:
-                self.node.destroy_subscription(sub)
+            for entity in watch:
+                if hasattr(entity, 'publish'):
+                    self.node.destroy_publisher(entity)
+                else:
+                    self.node.destroy_subscription(entity)
         finally:
             if recorder is not None:
                 recorder.close()
