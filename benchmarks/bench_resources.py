@@ -30,11 +30,11 @@ import sys
 import tempfile
 import time
 
+from hip_reflex.live_trial import cpu_seconds
 from machine import cpu_model
 
 
 REPO = Path(__file__).resolve().parents[1]
-TICKS = os.sysconf('SC_CLK_TCK')
 
 
 def _argv(name: str, module: str):
@@ -62,11 +62,6 @@ def _group_pids(pgid: int):
     return pids
 
 
-def _cpu_seconds(pid: int) -> float:
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / TICKS
-
-
 def _rss_mb(pid: int) -> float:
     for line in Path(f'/proc/{pid}/status').read_text().splitlines():
         if line.startswith('VmRSS:'):
@@ -78,7 +73,7 @@ def _sample(pgid: int):
     cpu, rss = 0.0, 0.0
     for pid in _group_pids(pgid):
         try:
-            cpu += _cpu_seconds(pid)
+            cpu += cpu_seconds(pid)
             rss += _rss_mb(pid)
         except (OSError, IndexError, ValueError):
             pass

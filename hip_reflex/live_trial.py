@@ -313,7 +313,7 @@ class _Observer:
         self._rclpy.try_shutdown(context=self.context)
 
 
-def _cpu_seconds(pid: int) -> float:
+def cpu_seconds(pid: int) -> float:
     """Return the user + system CPU time [s] of a process (``/proc/<pid>/stat``; 0 if gone)."""
     try:
         fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
@@ -441,7 +441,7 @@ def run_session(pushes: Sequence[Push], mode: str = 'realtime',
             observer.spin_until(lambda: not alive() or sim_now() >= stand_until, left())
             if not alive():
                 raise RuntimeError('a process ended while standing' + _log_tail(logs))
-            cpu_before = {n: _cpu_seconds(p.pid) for n, p in procs.items()}
+            cpu_before = {n: cpu_seconds(p.pid) for n, p in procs.items()}
             wall_before = time.monotonic()
             observer.send(push)
             sent_at = sim_now()
@@ -450,7 +450,7 @@ def run_session(pushes: Sequence[Push], mode: str = 'realtime',
                                     and sim_now() >= sent_at + 0.5), left())
             windows.append((sent_at, sim_now()))
             wall = max(time.monotonic() - wall_before, 1e-9)
-            cpu_shares.append({n: 100.0 * (_cpu_seconds(p.pid) - cpu_before[n]) / wall
+            cpu_shares.append({n: 100.0 * (cpu_seconds(p.pid) - cpu_before[n]) / wall
                                for n, p in procs.items()})
             last = observer.truth[-1]
             if abs(last[3]) > FALL_PITCH or last[5] < FALL_COM_HEIGHT:
