@@ -8,6 +8,7 @@ Frames and signs follow ``docs/conventions.md``.
 """
 
 from dataclasses import dataclass, fields
+from functools import cached_property
 import math
 from typing import Any, Mapping
 
@@ -108,18 +109,20 @@ class RobotModel:
                 f'(thigh + shank + foot radius = {leg_length + self.foot_radius!r})')
 
     # Derived quantities -------------------------------------------------------
+    # Cached (the instance is frozen; cached_property writes its own __dict__, not a
+    # field): the control path reads them every tick.
 
-    @property
+    @cached_property
     def leg_mass(self) -> float:
         """Mass of one leg (thigh + shank) [kg]."""
         return self.thigh_mass + self.shank_mass
 
-    @property
+    @cached_property
     def total_mass(self) -> float:
         """Whole-robot mass: trunk and all legs [kg]."""
         return self.trunk_mass + self.leg_count * self.leg_mass
 
-    @property
+    @cached_property
     def hip_joint_limit(self) -> float:
         """Effort limit of each hip joint [N m]: the total split over the legs."""
         return self.hip_torque_limit / self.leg_count

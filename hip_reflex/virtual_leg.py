@@ -72,8 +72,13 @@ class HeightGains:
 DEFAULT_HEIGHT_GAINS = HeightGains()
 
 
-def _check_finite(**values):
-    for name, value in values.items():
+def _check_finite(names: str, *values: float) -> None:
+    """Raise ValueError naming the first non-finite of ``values`` (``names``: comma-separated)."""
+    # The sum is finite exactly when every value is (bar overflow near 1e308, which the
+    # loop then clears): one isfinite on the control path, the loop only to name the culprit.
+    if math.isfinite(sum(values)):
+        return
+    for name, value in zip(names.split(','), values):
         if not math.isfinite(value):
             raise ValueError(f'virtual_leg: {name} must be finite, got {value!r}')
 
@@ -113,7 +118,7 @@ def ground_force(model: RobotModel, tau: float, x: float, z: float, z_dot: float
     """
     if z_ref is None:
         z_ref = model.com_height
-    _check_finite(tau=tau, x=x, z=z, z_dot=z_dot, z_ref=z_ref)
+    _check_finite('tau,x,z,z_dot,z_ref', tau, x, z, z_dot, z_ref)
     if z <= 0.0:
         raise ValueError(f'virtual_leg: CoM height z must be > 0, got {z!r}')
     mass = model.total_mass
@@ -168,7 +173,7 @@ def joint_efforts(model: RobotModel, tau: float, theta: float, q_hip: float, q_k
         On a non-finite input or ``z <= 0``.
 
     """
-    _check_finite(theta=theta, q_hip=q_hip, q_knee=q_knee)
+    _check_finite('theta,q_hip,q_knee', theta, q_hip, q_knee)
     f_x, f_z = ground_force(model, tau, x, z, z_dot, z_ref, gains)
     phi2 = theta + q_hip + q_knee
     sin2 = math.sin(phi2)

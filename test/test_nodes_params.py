@@ -159,7 +159,7 @@ def test_defaults_are_the_closed_loop_reflex_of_the_no_ros_runner(ros_context):
         # The generator's Commander is the no-ROS runner's closed-loop controller.
         expected = controller_config('closed_loop', lqr_gain=reflex.lqr.config.gain,
                                      control_period=1.0 / 200.0, sensor_timeout=5.0)
-        reflex.generator.link_lqr_gain(lambda: reflex.lqr.config.gain)
+        reflex.generator.link_lqr(lambda: reflex.lqr.config)
         commander = reflex.generator._commander_for_tick()
         assert commander._config == expected
         assert commander._params == lipfm

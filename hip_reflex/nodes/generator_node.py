@@ -256,7 +256,7 @@ class PrimitiveGenerator(Node):
 
     """
 
-    def __init__(self, standalone: bool = True, lqr_gain=None, **kwargs):
+    def __init__(self, standalone: bool = True, **kwargs):
         super().__init__('primitive_generator', **kwargs)
         self.diagnostics = diag.DiagnosticsReporter(self)
         self.parameters = ValidatedParameters(self, GENERATOR_SPECS, generator_config_from,
@@ -264,8 +264,7 @@ class PrimitiveGenerator(Node):
         self.command = CommandOutput(self, self.diagnostics)
         self._plan_pub = self.create_publisher(JointTrajectory, '~/plan', LATCHED_QOS)
         self._active_pub = self.create_publisher(Bool, '~/active', LATCHED_QOS)
-        self._lqr_gain = lqr_gain
-        self._lqr_weights = None
+        self._lqr_source = None  # () -> the LQR node's LqrConfig (gain K, weights q, r)
         self._standalone = standalone
         self._identifier = None
         self._identifier_key = None
@@ -273,6 +272,7 @@ class PrimitiveGenerator(Node):
         self._trusted = True
         self._commander = None
         self._commander_key = None
+        self._built_from = (None, None)  # (config, LQR config) the Commander is up to date with
         self._commanding = False
         self._unrecoverable_since = None  # [s]
         self._last_command = None  # the Commander's Command of the last tick
@@ -300,15 +300,15 @@ class PrimitiveGenerator(Node):
         """Return the Commander's mode of the last tick."""
         return Mode.STANDING if self._commander is None else self._commander.mode
 
-    def link_lqr_gain(self, lqr_gain, lqr_weights=None) -> None:
+    def link_lqr(self, lqr_config) -> None:
         """
-        Use the LQR node's gain ``lqr_gain() -> K`` from the next Commander on.
+        Use the LQR node's gain and weights from the next Commander on.
 
-        ``lqr_weights() -> (q, r)``: its weights, with which the Commander
-        re-designs the gain for the identified model (default: the tuned ones).
+        ``lqr_config() -> LqrConfig``: its ``gain`` K, and its weights ``q``,
+        ``r``, with which the Commander re-designs the gain for the identified
+        model (unlinked: the tuned ones of ``commander.*``).
         """
-        self._lqr_gain = lqr_gain
-        self._lqr_weights = lqr_weights
+        self._lqr_source = lqr_config
 
     def adapted_gain(self):
         """Return the LQR gain re-designed for the identified model, or None (not adapting)."""
@@ -332,12 +332,13 @@ class PrimitiveGenerator(Node):
     def _commander_for_tick(self) -> Commander:
         """Return the Commander; rebuild it (between pushes only) if the settings changed."""
         config = self.config
-        gain = tuple(self._lqr_gain()) if self._lqr_gain is not None \
-            else config.commander.lqr_gain
-        weights = config.commander.lqr_weights
-        if self._lqr_weights is not None:
-            q, r = self._lqr_weights()
-            weights = (tuple(q), r)
+        lqr = None if self._lqr_source is None else self._lqr_source()
+        if self._commander is not None and self._built_from[0] is config \
+                and self._built_from[1] is lqr:
+            return self._commander  # nothing changed (frozen configs: identity suffices)
+        gain, weights = config.commander.lqr_gain, config.commander.lqr_weights
+        if lqr is not None:
+            gain, weights = tuple(lqr.gain), (tuple(lqr.q), lqr.r)
         adaptation = config.commander.adaptation
         if self._standalone and adaptation.enabled:
             adaptation = replace(adaptation, enabled=False)
@@ -355,6 +356,9 @@ class PrimitiveGenerator(Node):
             self._commander = Commander(config.shared.model, cfg, config.shared.lipfm,
                                         identifier=self._identifier)
             self._commander_key = (config, gain, weights, self._identifier)
+            changed = False
+        if not changed:  # else a push is running: check again next tick
+            self._built_from = (config, lqr)
         return self._commander
 
     def _report_identification(self, commander) -> None:

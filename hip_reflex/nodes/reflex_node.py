@@ -52,8 +52,7 @@ class ReflexNode(Node):
         self.generator = PrimitiveGenerator(standalone=False, **kwargs)
         self.lqr = LqrFallback(standalone=False, primitive_active=self.generator.is_active,
                                command_source=self.generator.last_command, **kwargs)
-        self.generator.link_lqr_gain(lambda: self.lqr.config.gain,
-                                     lambda: (self.lqr.config.q, self.lqr.config.r))
+        self.generator.link_lqr(lambda: self.lqr.config)
         self._share_time_source()
         self.commands_per_tick_violations = 0
         #: Set to a list (or deque) to record ``(stamp, commander, efforts)`` per tick,
