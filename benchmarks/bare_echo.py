@@ -7,11 +7,15 @@ reflex does), pairs them by stamp and publishes one Float64MultiArray
 what a Python ROS 2 node costs before it computes anything.  ``--executor``
 picks rclpy's ``SingleThreadedExecutor`` or ``EventsExecutor``; both are spun
 with ``spin_once`` (the EventsExecutor's ``spin()`` ran no timers in rclpy
-7.1.6 here), until SIGINT or SIGTERM.
+7.1.6 here), until SIGINT or SIGTERM.  ``--sink`` runs the other end instead:
+a node with one reliable subscription to ``--topic`` that does nothing, so
+that the echo publishes to a subscriber in another process, as the reflex
+does to the simulator (a reliable subscriber costs the publisher ~5 % of a
+core at 1 kHz here).
 
 Usage::
 
-    python benchmarks/bare_echo.py --executor events [--topic /echo/commands]
+    python benchmarks/bare_echo.py --executor events [--topic /echo/commands] [--sink]
 """
 
 import argparse
@@ -24,9 +28,10 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--executor', choices=('events', 'single_threaded'), default='events')
     parser.add_argument('--topic', default='/echo/commands')
+    parser.add_argument('--sink', action='store_true',
+                        help='subscribe --topic (reliable) and do nothing')
     args = parser.parse_args(argv)
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import Imu, JointState
@@ -36,7 +41,11 @@ def main(argv=None) -> int:
     stop = []
     signal.signal(signal.SIGINT, lambda *_: stop.append(1))
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
-    node = rclpy.create_node('bare_echo')
+    node = rclpy.create_node('bare_echo_sink' if args.sink else 'bare_echo')
+    if args.sink:
+        node.create_subscription(Float64MultiArray, args.topic, lambda m: None,
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        return _spin(node, args.executor, stop)
     pub = node.create_publisher(Float64MultiArray, args.topic,
                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
     last = {'joints': (None, 0.0), 'imu': (None, 0.0)}  # stream -> (stamp, value)
@@ -57,7 +66,14 @@ def main(argv=None) -> int:
         Imu, '/imu/data',
         lambda m: answer('imu', 'joints', (m.header.stamp.sec, m.header.stamp.nanosec),
                          m.angular_velocity.y), qos_profile_sensor_data)
-    if args.executor == 'events':
+    return _spin(node, args.executor, stop)
+
+
+def _spin(node, executor_name: str, stop) -> int:
+    """Spin ``node`` until a signal was recorded in ``stop``, then shut down."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    if executor_name == 'events':
         from rclpy.experimental import EventsExecutor
         executor = EventsExecutor()
     else:

@@ -7,7 +7,9 @@ mode (1 kHz state, paced by the wall clock, like a robot), ``reflex_node``
 (installed executables, or ``python -c`` on their entry points; the launch
 file's YAML and ``use_sim_time``) and the bare echo of
 ``benchmarks/bare_echo.py`` with the same executor (the floor: a Python node
-that takes JointState + Imu and publishes one Float64MultiArray per sample),
+that takes JointState + Imu and publishes one Float64MultiArray per sample,
+to a reliable subscriber in another process as the reflex's go to the
+simulator),
 lets them run ``--warmup`` seconds, then samples ``/proc/<pid>/stat`` (user +
 system time) and ``/proc/<pid>/status`` (VmRSS) of each process (and its
 children) every ``--interval`` seconds for ``--seconds``.  CPU share is CPU
@@ -155,12 +157,18 @@ def run(seconds: float, warmup: float, interval: float):
                '-p', 'use_sim_time:=true'],
             'bare_echo': [sys.executable, str(Path(__file__).with_name('bare_echo.py')),
                           '--executor', executor],
+            # The echo's subscriber in another process (the reflex's is the simulator).
+            'echo_sink': [sys.executable, str(Path(__file__).with_name('bare_echo.py')),
+                          '--sink'],
         }
         # The simulator always runs on the default executor: only the reflex and the
         # echo change from one phase to the next.
-        envs = {name: (base if name == 'sim_bridge' else env) for name in commands}
+        envs = {name: (base if name in ('sim_bridge', 'echo_sink') else env)
+                for name in commands}
         samples = _measure(commands, envs, seconds, warmup, interval, tmp)
         for name, values in samples.items():
+            if name == 'echo_sink':
+                continue  # the floor's other end, not measured
             cpu = [c for c, _ in values]
             rss = [r for _, r in values]
             rows.append({'phase': label, 'executor': executor, 'process': name,
