@@ -31,7 +31,7 @@ setup(
             'primitive_generator = hip_reflex.nodes.generator_node:main',
             'lqr_fallback = hip_reflex.nodes.lqr_node:main',
             'sim_bridge = sim_bridge.node:main',
-            'push_demo = hip_reflex.demo:main',
+            'push_demo = hip_reflex.eval.demo:main',
         ],
     },
 )

@@ -2,10 +2,10 @@
 Capture margin per controller (issue 7 item 6): the largest push each one recovers.
 
 For each controller (closed-loop reflex, open-loop primitive, tuned LQR,
-Pratt's single bang; :func:`hip_reflex.evaluation.controller_config`) on the
+Pratt's single bang; :func:`hip_reflex.eval.evaluation.controller_config`) on the
 simulated biped with SEA and with ideal hip actuators
 (``SimConfig(actuator_mode='ideal')``), bisects on the push size for the
-largest push that :func:`hip_reflex.evaluation.run_episode` reports recovered
+largest push that :func:`hip_reflex.eval.evaluation.run_episode` reports recovered
 (DESIGN.md 6 test on the ground truth, not fallen), for
 
 (a) a push through the CoM, ``x_dot0 > 0`` (``x0 = 0``), reported as
@@ -14,7 +14,7 @@ largest push that :func:`hip_reflex.evaluation.run_episode` reports recovered
 
 each also as a fraction of the model's limit under the pitch constraint: the
 largest ``x_dot0``, resp. ``theta_dot0``, for which
-:func:`hip_reflex.solver.solve_primitive` with ``theta_max = 1.25`` rad
+:func:`hip_reflex.planning.solver.solve_primitive` with ``theta_max = 1.25`` rad
 succeeds on ``control_defaults.IDENTIFIED`` (bisection on the solver).
 
 No sensor noise (deterministic); one plant per search, reset before every
@@ -31,10 +31,10 @@ import math
 import multiprocessing
 import time
 
-from hip_reflex.control_defaults import IDENTIFIED
+from hip_reflex.control.control_defaults import IDENTIFIED
 from hip_reflex.errors import UnrecoverableDisturbance
-from hip_reflex.evaluation import controller_config, DEFAULT_THETA_MAX, run_episode, Scenario
-from hip_reflex.solver import solve_primitive
+from hip_reflex.eval.evaluation import controller_config, DEFAULT_THETA_MAX, run_episode, Scenario
+from hip_reflex.planning.solver import solve_primitive
 from machine import cpu_model
 
 

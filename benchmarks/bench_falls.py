@@ -1,7 +1,7 @@
 """
 Falls in real time: every one ends on the ground, none blows the simulation up.
 
-One launch (:func:`hip_reflex.live_trial.run_session`, real time by default):
+One launch (:func:`hip_reflex.eval.live_trial.run_session`, real time by default):
 ``--falls`` pushes far beyond the capture limit (``--push`` m/s through the
 CoM), each on a robot that has stood for 3 s; after each fall the robot lies
 on the ground for ``--on-ground`` seconds with the reflex still running (the
@@ -38,7 +38,7 @@ def main(argv=None) -> int:
                         help='time the fallen robot lies on the ground before the reset [s]')
     parser.add_argument('--json', type=Path)
     args = parser.parse_args(argv)
-    from hip_reflex.live_trial import Push, run_session
+    from hip_reflex.eval.live_trial import Push, run_session
     started = time.monotonic()
     pushes = [Push('impulse', args.push, 0.0)] * args.falls + [Push('impulse', 0.1, 0.0)]
     results = run_session(pushes, mode=args.mode, stand=3.0, after=2.5,

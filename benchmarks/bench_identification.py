@@ -9,7 +9,7 @@ wrench); every close of the gate (``model_gate_closed`` of
 robot whose trunk mass, trunk pitch inertia or CoM height is 20 % off the
 model (the simulator's ``robot.*``; the reflex is not told) stands for
 ``--stand-faulty`` seconds and gets the same pushes; the gate should close.
-Each in real time and in lockstep (:func:`hip_reflex.live_trial.run_session`).
+Each in real time and in lockstep (:func:`hip_reflex.eval.live_trial.run_session`).
 
 Usage::
 
@@ -39,7 +39,7 @@ def _closes(results):
 
 def run(stand: float, stand_faulty: float, sessions: int, modes):
     """Return the result rows."""
-    from hip_reflex.live_trial import PAPER_PUSHES, run_session
+    from hip_reflex.eval.live_trial import PAPER_PUSHES, run_session
     from sim_bridge.config import SimConfig
     nominal = SimConfig().to_dict()['robot']
     pushes = [PAPER_PUSHES['UTB'], PAPER_PUSHES['STB wrench']]
@@ -95,7 +95,7 @@ def main(argv=None) -> int:
                                   if faulty else None),
               'table': rows,
               'notes': 'Pushes: the paper UTB impulse (0.2 m/s, 0.5 rad/s), then the STB '
-                       'push as a 0.1 s wrench (hip_reflex.live_trial.PAPER_PUSHES). A close '
+                       'push as a 0.1 s wrench (hip_reflex.eval.live_trial.PAPER_PUSHES). A close '
                        'is counted in '
                        'primitive_generator diagnostics (model_gate_closed).'}
     if args.json:

@@ -161,8 +161,8 @@ def expected_hip_effort(rate: float) -> float:
     The pure path of ``reflex_node`` in ``--mode lqr`` (defaults): estimator on
     the driver's joint and IMU sample, saturated LQR, virtual-leg efforts.
     """
-    from hip_reflex.estimator import Estimator, ImuSample, JointSample
-    from hip_reflex.leg_kinematics import standing_pose
+    from hip_reflex.estimation.estimator import Estimator, ImuSample, JointSample
+    from hip_reflex.model.leg_kinematics import standing_pose
     from hip_reflex.nodes.commands import efforts_for
     from hip_reflex.nodes.lqr_node import lqr_config_from, LQR_SPECS, saturated_torque
     config = lqr_config_from({spec.name: spec.default for spec in LQR_SPECS})
@@ -215,8 +215,8 @@ def _stop(procs):
 def run(seconds: float, push_every: int, push_rate: float, mode: str):
     """Run the driver; return the result dict."""
     import rclpy
-    from hip_reflex.leg_kinematics import standing_pose
-    from hip_reflex.robot_model import RobotModel
+    from hip_reflex.model.leg_kinematics import standing_pose
+    from hip_reflex.model.robot_model import RobotModel
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Imu, JointState
     q_hip, q_knee = standing_pose(RobotModel())

@@ -44,8 +44,8 @@ def _window(values, lo, hi):
 def run(seconds: float, window: float):
     """Run the driver; return the result dict."""
     import rclpy
-    from hip_reflex.leg_kinematics import standing_pose
-    from hip_reflex.robot_model import RobotModel
+    from hip_reflex.model.leg_kinematics import standing_pose
+    from hip_reflex.model.robot_model import RobotModel
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Imu, JointState

@@ -2,7 +2,7 @@
 Pushes recovered in the user's protocol: standing, then pushed, real time and lockstep.
 
 For each push case and mode, one launch of the installed executables
-(:func:`hip_reflex.live_trial.run_session`: ``sim_bridge`` + ``reflex_node``
+(:func:`hip_reflex.eval.live_trial.run_session`: ``sim_bridge`` + ``reflex_node``
 with the launch file's YAML, an observer subscribed to the ground truth and
 the commands) and ``--trials`` pushes in a row: the robot stands 3 s, is
 pushed while it runs (``/sim_bridge/impulse`` or a ``/push`` wrench), its
@@ -18,7 +18,7 @@ impulses, the STB and trunk pushes as wrenches, and pushes of the STB, ATB
 (trunk) and UTB kinds at ``--fraction`` of the closed-loop reflex's capture
 limit: the through-CoM and trunk limits of ``bench_capture_margin`` (read
 from docs/benchmarks.json) and, for the UTB direction of the paper's push,
-a bisection here with the no-ROS runner (``hip_reflex.evaluation``, the
+a bisection here with the no-ROS runner (``hip_reflex.eval.evaluation``, the
 same method).
 
 Usage::
@@ -57,7 +57,7 @@ def capture_limits():
 
 def utb_limit(direction=(0.2, 0.5), iterations=7):
     """Return the largest scale s recovered for the push s * direction (no-ROS bisection)."""
-    from hip_reflex.evaluation import controller_config, run_episode, Scenario
+    from hip_reflex.eval.evaluation import controller_config, run_episode, Scenario
     config = controller_config('closed_loop')
 
     def recovered(scale):
@@ -74,7 +74,7 @@ def utb_limit(direction=(0.2, 0.5), iterations=7):
 
 def cases(fraction: float):
     """Return ``{name: Push}`` of every case."""
-    from hip_reflex.live_trial import PAPER_PUSHES, Push
+    from hip_reflex.eval.live_trial import PAPER_PUSHES, Push
     x_limit, rate_limit = capture_limits()
     scale = utb_limit()
     return {
@@ -94,7 +94,7 @@ def _median_cpu(results, process):
 
 def run_case(name, push, mode, trials):
     """Run one session of ``trials`` pushes; return its table row."""
-    from hip_reflex.live_trial import run_session
+    from hip_reflex.eval.live_trial import run_session
     started = time.monotonic()
     results = run_session([push] * trials, mode=mode, after=3.5)
     shared = results[0]

@@ -3,7 +3,7 @@ Recovery times of the paper's pushes per controller on the SEA biped (issue 6).
 
 For each controller (closed-loop reflex, re-planning, open-loop primitive,
 Pratt's single bang, tuned LQR) and each scenario of DESIGN.md 6, runs the
-no-ROS episode (:func:`hip_reflex.evaluation.run_episode`: plant, estimator,
+no-ROS episode (:func:`hip_reflex.eval.evaluation.run_episode`: plant, estimator,
 detector, commander at 1 kHz) over ``--seeds`` seeds of small sensor noise
 and prints the median and worst recovery time (ground truth, DESIGN.md 6),
 the falls, and the ratio to the tuned LQR.  ``--json PATH`` writes it all.
@@ -21,7 +21,7 @@ import argparse
 import json
 import math
 
-from hip_reflex.evaluation import controller_config, PAPER_SCENARIOS, run_episode, Scenario
+from hip_reflex.eval.evaluation import controller_config, PAPER_SCENARIOS, run_episode, Scenario
 from machine import cpu_model
 import numpy as np
 

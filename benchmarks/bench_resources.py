@@ -32,7 +32,7 @@ import sys
 import tempfile
 import time
 
-from hip_reflex.live_trial import cpu_seconds
+from hip_reflex.eval.live_trial import cpu_seconds
 from machine import cpu_model
 
 
@@ -85,7 +85,7 @@ def _sample(pgid: int):
 def _config(name: str) -> str:
     """Return the installed config file (the launch file's), or the source tree's."""
     try:
-        from hip_reflex.live_trial import config_file
+        from hip_reflex.eval.live_trial import config_file
         return config_file(name)
     except (ImportError, LookupError, FileNotFoundError, ValueError):
         return str(REPO / 'config' / name)

@@ -93,7 +93,7 @@ def main(argv=None):
     p99 = float(np.percentile(times_sorted, 99))
     rate, best = time_batch(utb_states(args.batch, rng), args.repeats)
     result = {
-        'title': 'Primitive solver (hip_reflex.solver / hip_reflex.batch)',
+        'title': 'Primitive solver (hip_reflex.planning.solver / hip_reflex.planning.batch)',
         'command': 'python benchmarks/bench_solver.py' + (f' --calls {args.calls}'
                                                           f' --batch {args.batch}'),
         'cpu': cpu_model(),

@@ -7,10 +7,10 @@ Two planes through the rest state:
 * ``x0``-``x_dot0`` at ``theta0 = theta_dot0 = 0``.
 
 *Model*: a state is recoverable if the universal primitive with the full
-``tau_max`` exists (``|S0| < Phi``, :func:`hip_reflex.solver.solve_primitive`)
+``tau_max`` exists (``|S0| < Phi``, :func:`hip_reflex.planning.solver.solve_primitive`)
 and its analytic peak pitch stays within the planner's limit
 ``theta_max`` (DESIGN.md 4.4), on a fine grid.  *SEA simulation*: each point
-of a coarse grid is an episode (:func:`hip_reflex.evaluation.run_episode`,
+of a coarse grid is an episode (:func:`hip_reflex.eval.evaluation.run_episode`,
 sensor noise seed 0) for the open-loop primitive + LQR, the closed-loop
 reflex and the tuned LQR; recovered = the DESIGN.md 6 test holds within the
 episode and the robot did not fall.  Areas are the recovered fraction of the
@@ -24,11 +24,10 @@ import json
 import multiprocessing
 import time
 
-from hip_reflex.control_defaults import IDENTIFIED
+from hip_reflex.control.control_defaults import IDENTIFIED
 from hip_reflex.errors import UnrecoverableDisturbance
-from hip_reflex.evaluation import (controller_config, DEFAULT_THETA_MAX, run_episode,
-                                   Scenario)
-from hip_reflex.solver import solve_primitive
+from hip_reflex.eval.evaluation import controller_config, DEFAULT_THETA_MAX, run_episode, Scenario
+from hip_reflex.planning.solver import solve_primitive
 import numpy as np
 
 PHI = IDENTIFIED.phi
@@ -54,7 +53,7 @@ def model_recoverable(state):
     except UnrecoverableDisturbance:
         return False
     except ValueError:
-        # hip_reflex.solver._stb_duration raises a math domain error for
+        # hip_reflex.planning.solver._stb_duration raises a math domain error for
         # |S0| just below Phi (Newton overshoots w = 1); T would be unbounded
         # there anyway (reported to the solver's owner).
         return False

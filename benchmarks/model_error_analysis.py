@@ -5,7 +5,7 @@ An independent, linear computation (no simulator, no hip_reflex controller
 code beyond the LQR design): the identified LIPFM with the mass, trunk inertia
 and CoM height of the *robot* off by the factors ``(c_m, c_J, c_z)`` drawn
 uniformly in ``[0.8, 1.2]^3`` (the Monte Carlo's box), the estimator's ``x``
-scaled by ``1/s`` (``s = (z0 c_z - r) / (z0 - r)``, :mod:`hip_reflex.faults`),
+scaled by ``1/s`` (``s = (z0 c_z - r) / (z0 - r)``, :mod:`hip_reflex.eval.faults`),
 1 kHz zero-order hold (``scipy.linalg.expm``) and a command delay of 3 ticks
 (the SEA) plus the 1-5 ticks of sensing delay.  For a gain ``K`` it reports
 
@@ -24,8 +24,8 @@ can reach).
 import argparse
 import math
 
-from hip_reflex.control_defaults import IDENTIFIED, lqr_gain, tuned_gain, TUNED_Q, TUNED_R
-from hip_reflex.lipfm import LipfmParams
+from hip_reflex.control.control_defaults import IDENTIFIED, lqr_gain, tuned_gain, TUNED_Q, TUNED_R
+from hip_reflex.model.lipfm import LipfmParams
 import numpy as np
 from scipy.linalg import expm
 from scipy.optimize import minimize

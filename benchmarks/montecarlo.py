@@ -1,13 +1,13 @@
 """
 Robustness Monte Carlo (issue 8 items 3-4): pushes with sensor faults and model error.
 
-Without ROS, on the SEA biped: :func:`hip_reflex.evaluation.run_episode`
+Without ROS, on the SEA biped: :func:`hip_reflex.eval.evaluation.run_episode`
 (plant, estimator, detector, commander at 1 kHz) plays a
-:class:`hip_reflex.faults.FaultyPlant` (IMU noise and bias, encoder noise,
+:class:`hip_reflex.eval.faults.FaultyPlant` (IMU noise and bias, encoder noise,
 10 % dropped joint and IMU samples, 1-5 ms sensing delay, mass, trunk inertia
 and CoM height of the simulated robot off by up to +-20 %, SEA stiffness by
 up to +-30 %; the controllers start from their nominal model, and all but the
-fixed-gain LQR identify the torque gains online, :mod:`hip_reflex.adaptation`).
+fixed-gain LQR identify the torque gains online, :mod:`hip_reflex.estimation.adaptation`).
 
 1. The *fault-free region* of the closed-loop reflex: the largest push
    ``x_dot0`` (through the CoM, ``x0 = 0``) it recovers without faults and
@@ -35,9 +35,9 @@ import math
 import multiprocessing
 import time
 
-from hip_reflex.adaptation import AdaptationConfig
-from hip_reflex.evaluation import controller_config, run_episode, Scenario
-from hip_reflex.faults import FaultConfig, FaultyPlant, NO_FAULTS
+from hip_reflex.estimation.adaptation import AdaptationConfig
+from hip_reflex.eval.evaluation import controller_config, run_episode, Scenario
+from hip_reflex.eval.faults import FaultConfig, FaultyPlant, NO_FAULTS
 from machine import cpu_model
 import numpy as np
 from scipy.stats import binomtest
@@ -86,7 +86,7 @@ def episode(controller, x_dot, seed, faults):
 
 def fault_free_limit(controller='closed_loop', iterations=7):
     """Bisection on ``x_dot0`` [m/s]: the largest push recovered without faults."""
-    from hip_reflex.control_defaults import IDENTIFIED
+    from hip_reflex.control.control_defaults import IDENTIFIED
     lo, hi = 0.0, IDENTIFIED.phi
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
@@ -309,7 +309,7 @@ def main():
         return
     n = 6 if args.quick else args.n
     start = time.time()
-    from hip_reflex.control_defaults import IDENTIFIED
+    from hip_reflex.control.control_defaults import IDENTIFIED
     limit = fault_free_limit() if args.limit is None else args.limit
     print(f'fault-free limit of the closed-loop reflex: x_dot0 = {limit:.4f} m/s', flush=True)
     if args.breakdown is not None:

@@ -8,7 +8,7 @@ the paper's three scenarios (DESIGN.md 6); the score is the mean recovery
 time, infinite if any scenario falls or does not recover within 4 s.  The
 nominal weights of docs/simulation.md are candidate 0.  Every candidate is
 logged; the best is printed (it is TUNED_Q/TUNED_R in
-hip_reflex/control_defaults.py, docs/control.md).
+hip_reflex/control/control_defaults.py, docs/control.md).
 
     PYTHONPATH=. .venv/bin/python benchmarks/search_lqr.py --samples 40 [--json out.json]
 """
@@ -19,8 +19,8 @@ import math
 import platform
 import time
 
-from hip_reflex.control_defaults import IDENTIFIED, lqr_gain
-from hip_reflex.evaluation import controller_config, PAPER_SCENARIOS, run_episode
+from hip_reflex.control.control_defaults import IDENTIFIED, lqr_gain
+from hip_reflex.eval.evaluation import controller_config, PAPER_SCENARIOS, run_episode
 import numpy as np
 
 #: log10 ranges of (q_x, q_xd, q_th, q_thd) with R = 1.

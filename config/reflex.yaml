@@ -37,7 +37,7 @@
 
 disturbance_classifier:
   ros__parameters:
-    detection:                # hip_reflex.detector (hysteresis: clear < trigger)
+    detection:                # hip_reflex.estimation.detector (hysteresis: clear < trigger)
       s_trigger: 0.03         # [m/s] |S| that means a push
       s_clear: 0.01           # [m/s] recovered below (re-arm)
       theta_dot_trigger: 0.2  # [rad/s]
@@ -63,7 +63,7 @@ primitive_generator:
     torque_headroom: 0.85      # [-] kappa: primitives planned with kappa tau_max
     theta_max: 1.25            # [rad] planner pitch limit (0.0: not checked)
     mu: 0.8                    # [-] planner friction limit (0.0: not checked)
-    closed_loop:               # the closed-loop follower (hip_reflex.replanner)
+    closed_loop:               # the closed-loop follower (hip_reflex.control.replanner)
       handover_s: 0.02         # [m/s] hand-over box |S|
       handover_theta: 0.02     # [rad] hand-over box |theta|
       handover_theta_dot: 0.1  # [rad/s] hand-over box |theta_dot|

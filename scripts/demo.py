@@ -2,7 +2,7 @@
 
 import sys
 
-from hip_reflex.demo import main
+from hip_reflex.eval.demo import main
 
 if __name__ == '__main__':
     sys.exit(main(sys.argv[1:]))

@@ -12,7 +12,7 @@ Prints the identified values and the LipfmParams to put in the robot's config.
 import argparse
 import dataclasses
 
-from hip_reflex.identification_bag import identify_bag
+from hip_reflex.eval.identification_bag import identify_bag
 
 
 def main():

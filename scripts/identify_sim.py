@@ -3,8 +3,8 @@ Identify the effective LIPFM of the simulated SEA biped (issue 6 item 1).
 
 The tuned LQR keeps the robot up while a seeded multi-sine hip torque
 excites it; the estimator's output and the commanded hip torque are logged
-and fitted by :func:`hip_reflex.identification.identify_lipfm`.  Prints the
-identified values (they are the defaults in hip_reflex/control_defaults.py and
+and fitted by :func:`hip_reflex.estimation.identification.identify_lipfm`.  Prints the
+identified values (they are the defaults in hip_reflex/control/control_defaults.py and
 docs/control.md) and the residuals; ``--json PATH`` writes them.
 
     PYTHONPATH=. .venv/bin/python scripts/identify_sim.py [--seed 0] [--seconds 8]
@@ -15,11 +15,11 @@ import dataclasses
 import json
 import math
 
-from hip_reflex.control_defaults import lqr_gain, TUNED_Q, TUNED_R
-from hip_reflex.estimator import Estimator, ImuSample, JointSample
-from hip_reflex.identification import identify_lipfm
-from hip_reflex.robot_model import RobotModel
-from hip_reflex.virtual_leg import joint_efforts
+from hip_reflex.control.control_defaults import lqr_gain, TUNED_Q, TUNED_R
+from hip_reflex.estimation.estimator import Estimator, ImuSample, JointSample
+from hip_reflex.estimation.identification import identify_lipfm
+from hip_reflex.model.robot_model import RobotModel
+from hip_reflex.model.virtual_leg import joint_efforts
 import numpy as np
 
 

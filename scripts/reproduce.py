@@ -7,10 +7,10 @@ J = 0.8 kg m^2), solved with :func:`hip_reflex.solve_primitive` and drawn
 from the exact closed-form propagation :func:`hip_reflex.propagate`.
 
 Part 2, the simulated SEA biped (section 5, Figs. 7-13): the paper's
-scenarios (:data:`hip_reflex.evaluation.PAPER_SCENARIOS`) under the paper's
+scenarios (:data:`hip_reflex.eval.evaluation.PAPER_SCENARIOS`) under the paper's
 open-loop primitive + LQR, the closed-loop reflex and the tuned LQR (and
 Pratt's single bang on the STB push), with the no-ROS runner
-:func:`hip_reflex.evaluation.run_episode`; medians over seeds of sensor
+:func:`hip_reflex.eval.evaluation.run_episode`; medians over seeds of sensor
 noise; phase portraits, time series and snapshot strips of seed 0.
 
 Usage::
@@ -70,7 +70,7 @@ IDEAL = {'STB': ('open_loop', 'open_loop_paper', 'closed_loop', 'lqr'),
 PLAN = {'STB': ('open_loop', 'open_loop_paper', 'closed_loop', 'lqr', 'pratt'),
         'ATB': ('open_loop', 'closed_loop', 'lqr'),
         'UTB': ('open_loop', 'open_loop_paper', 'closed_loop', 'lqr')}
-#: Plot colour key per controller label (hip_reflex.plots.COLOURS).
+#: Plot colour key per controller label (hip_reflex.eval.plots.COLOURS).
 #: (Pratt is not drawn, so its purple marks the open loop without the pitch limit.)
 COLOUR_KEY = {'open_loop': 'primitive_lqr', 'open_loop_paper': 'pratt',
               'closed_loop': 'closed_loop', 'lqr': 'lqr', 'pratt': 'pratt'}
@@ -205,7 +205,7 @@ def _inertia_for_duration(T):
 
 
 def _pyplot():
-    from hip_reflex.plots import _pyplot as get
+    from hip_reflex.eval.plots import _pyplot as get
     return get()
 
 
@@ -338,9 +338,9 @@ def shrink_png(path, colours=64):
 
 def robot_predictions():
     """Model-predicted T, a, b, peak pitch of the section-5 pushes (nominal and identified)."""
-    from hip_reflex.control_defaults import IDENTIFIED
-    from hip_reflex.evaluation import PAPER_SCENARIOS
-    from hip_reflex.robot_model import RobotModel
+    from hip_reflex.control.control_defaults import IDENTIFIED
+    from hip_reflex.eval.evaluation import PAPER_SCENARIOS
+    from hip_reflex.model.robot_model import RobotModel
     models = {'nominal': RobotModel().lipfm_params(), 'identified': IDENTIFIED}
     rows = {}
     for name, sc in PAPER_SCENARIOS.items():
@@ -350,8 +350,8 @@ def robot_predictions():
 
 
 def _episode(result, scenario_name, label, omega, plan=None):
-    from hip_reflex.episode import Episode, Push
-    from hip_reflex.evaluation import PAPER_SCENARIOS
+    from hip_reflex.eval.episode import Episode, Push
+    from hip_reflex.eval.evaluation import PAPER_SCENARIOS
     sc = PAPER_SCENARIOS[scenario_name]
     ep = Episode(scenario=scenario_name, controller=COLOUR_KEY[label],
                  push=Push(dx=sc.x, dx_dot=sc.x_dot, dtheta_dot=sc.theta_dot, pitch=sc.theta),
@@ -364,11 +364,11 @@ def _episode(result, scenario_name, label, omega, plan=None):
 
 def simulate(seeds, duration, out_dir: Path, pictures=True, log=print):
     """Run the section-5 scenarios on the SEA plant; return per-scenario results."""
-    from hip_reflex.control_defaults import IDENTIFIED
-    from hip_reflex.demo import render_snapshots
-    from hip_reflex.episode import PlanInfo
-    from hip_reflex.evaluation import controller_config, PAPER_SCENARIOS, run_episode
-    from hip_reflex.plots import phase_portrait, time_series
+    from hip_reflex.control.control_defaults import IDENTIFIED
+    from hip_reflex.eval.demo import render_snapshots
+    from hip_reflex.eval.episode import PlanInfo
+    from hip_reflex.eval.evaluation import controller_config, PAPER_SCENARIOS, run_episode
+    from hip_reflex.eval.plots import phase_portrait, time_series
     from sim_bridge.config import SimConfig
     from sim_bridge.plant import BipedPlant
     predicted, _models = robot_predictions()
@@ -487,12 +487,12 @@ def model_lqr_recovery(state, params, duration=5.0, dt=0.001):
     """
     Recovery time [s] of the saturated tuned LQR on the exact LIPFM (zero-order hold at ``dt``).
 
-    The same recovery test as the simulation (:func:`hip_reflex.evaluation.recovery_time`):
+    The same recovery test as the simulation (:func:`hip_reflex.eval.evaluation.recovery_time`):
     the paper's Fig. 12 vs 13 comparison inside its own model.
     """
     from hip_reflex import advance_constant_torque, as_state, lqr_torque
-    from hip_reflex.control_defaults import tuned_gain
-    from hip_reflex.evaluation import recovery_time
+    from hip_reflex.control.control_defaults import tuned_gain
+    from hip_reflex.eval.evaluation import recovery_time
     gain = tuned_gain(params)
     x = as_state(state)
     n = int(round(duration / dt))

@@ -1,17 +1,17 @@
-"""Tests of hip_reflex.adaptation and its use by the Commander (issue 8: model error)."""
+"""Tests of adaptation and its use by the Commander (issue 8: model error)."""
 
 import math
 
-from hip_reflex.adaptation import AdaptationConfig, TorqueGainIdentifier
-from hip_reflex.commander import Commander, CommanderConfig, Mode
-from hip_reflex.control_defaults import IDENTIFIED, lqr_gain, tuned_gain, TUNED_Q, TUNED_R
-from hip_reflex.detector import DisturbanceEvent
+from hip_reflex.control.commander import Commander, CommanderConfig, Mode
+from hip_reflex.control.control_defaults import IDENTIFIED, lqr_gain, tuned_gain, TUNED_Q, TUNED_R
 from hip_reflex.errors import InvalidParameter
-from hip_reflex.estimator import EstimatedState
-from hip_reflex.leg_kinematics import standing_pose
-from hip_reflex.lipfm import LipfmState
-from hip_reflex.robot_model import RobotModel
-from hip_reflex.solver import solve_primitive
+from hip_reflex.estimation.adaptation import AdaptationConfig, TorqueGainIdentifier
+from hip_reflex.estimation.detector import DisturbanceEvent
+from hip_reflex.estimation.estimator import EstimatedState
+from hip_reflex.model.leg_kinematics import standing_pose
+from hip_reflex.model.lipfm import LipfmState
+from hip_reflex.model.robot_model import RobotModel
+from hip_reflex.planning.solver import solve_primitive
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np

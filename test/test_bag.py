@@ -1,9 +1,9 @@
-"""Tests of hip_reflex.bag: rosbag2-compatible MCAP, read back by mcap_ros2 AND rosbags."""
+"""Tests of hip_reflex.eval.bag: rosbag2-compatible MCAP, read back by mcap_ros2 AND rosbags."""
 
 from pathlib import Path
 
-from hip_reflex.bag import (BagError, BagWriter, message_definition, normalize_type_name,
-                            read_topics, TopicQos, type_hash)
+from hip_reflex.eval.bag import (BagError, BagWriter, message_definition, normalize_type_name,
+                                 read_topics, TopicQos, type_hash)
 import pytest
 import yaml
 

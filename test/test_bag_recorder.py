@@ -13,8 +13,8 @@ import math
 from pathlib import Path
 import time
 
-from hip_reflex.bag import BagWriter, read_topics
-from hip_reflex.bag_recorder import BagRecorder, message_class, type_name_of
+from hip_reflex.eval.bag import BagWriter, read_topics
+from hip_reflex.eval.bag_recorder import BagRecorder, message_class, type_name_of
 import pytest
 
 rclpy = pytest.importorskip('rclpy')

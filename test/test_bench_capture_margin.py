@@ -4,9 +4,9 @@ import importlib.util
 from pathlib import Path
 import sys
 
-from hip_reflex.control_defaults import IDENTIFIED
+from hip_reflex.control.control_defaults import IDENTIFIED
 from hip_reflex.errors import UnrecoverableDisturbance
-from hip_reflex.solver import solve_primitive
+from hip_reflex.planning.solver import solve_primitive
 from hypothesis import given, settings, strategies as st
 import pytest
 

@@ -1,16 +1,17 @@
-"""Tests of hip_reflex.commander: one command per tick, modes, hand-over, re-plan, safety."""
+"""Tests of commander: one command per tick, modes, hand-over, re-plan, safety."""
 
 import math
 
-from hip_reflex.commander import Command, Commander, CommanderConfig, Mode, primitive_average
-from hip_reflex.detector import PushDetector
-from hip_reflex.estimator import EstimatedState
-from hip_reflex.leg_kinematics import standing_pose
-from hip_reflex.lipfm import advance_constant_torque, LipfmState
-from hip_reflex.primitives import Primitive
-from hip_reflex.robot_model import RobotModel
-from hip_reflex.solver import solve_primitive
-from hip_reflex.virtual_leg import HeightGains, joint_efforts
+from hip_reflex.control.commander import (Command, Commander, CommanderConfig, Mode,
+                                          primitive_average)
+from hip_reflex.estimation.detector import PushDetector
+from hip_reflex.estimation.estimator import EstimatedState
+from hip_reflex.model.leg_kinematics import standing_pose
+from hip_reflex.model.lipfm import advance_constant_torque, LipfmState
+from hip_reflex.model.robot_model import RobotModel
+from hip_reflex.model.virtual_leg import HeightGains, joint_efforts
+from hip_reflex.planning.primitives import Primitive
+from hip_reflex.planning.solver import solve_primitive
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
@@ -296,7 +297,7 @@ def run_sim(seconds, reset=None, impulse=None, dropout=None):
     ``dropout = (t0, t1)``: no sensor samples reach the estimator in [t0, t1).
     """
     pytest.importorskip('pybullet')
-    from hip_reflex.estimator import Estimator, ImuSample, JointSample
+    from hip_reflex.estimation.estimator import Estimator, ImuSample, JointSample
     from sim_bridge.plant import BipedPlant
     plant = BipedPlant()
     try:

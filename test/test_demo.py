@@ -3,8 +3,8 @@
 import io
 import math
 
-from hip_reflex.demo import build_parser, main, run_demo
-from hip_reflex.scenarios import CONTROLLERS, plan_runs, ScenarioError, SCENARIOS
+from hip_reflex.eval.demo import build_parser, main, run_demo
+from hip_reflex.eval.scenarios import CONTROLLERS, plan_runs, ScenarioError, SCENARIOS
 import pytest
 
 
@@ -35,8 +35,8 @@ def test_cli_refuses_bad_options(capsys, monkeypatch):
 def test_demo_in_process_writes_report_pictures_and_a_complete_bag(tmp_path):
     pytest.importorskip('rclpy')
     pytest.importorskip('pybullet')
-    from hip_reflex.bag import read_topics
-    from hip_reflex.demo_graph import GRAPH_TOPICS
+    from hip_reflex.eval.bag import read_topics
+    from hip_reflex.eval.demo_graph import GRAPH_TOPICS
     out = tmp_path / 'demo'
     stream = io.StringIO()
     (episode,) = run_demo(['ATB'], ['lqr'], out_dir=out, duration=0.4, wall_limit=60.0,
@@ -67,7 +67,7 @@ def test_demo_in_process_writes_report_pictures_and_a_complete_bag(tmp_path):
 def test_demo_pushes_the_standing_robot_while_it_runs(tmp_path):
     pytest.importorskip('rclpy')
     pytest.importorskip('pybullet')
-    from hip_reflex.bag import read_topics
+    from hip_reflex.eval.bag import read_topics
     out = tmp_path / 'demo'
     (episode,) = run_demo(['STB'], ['lqr'], out_dir=out, duration=0.6, wall_limit=60.0,
                           launch='inprocess', stream=io.StringIO(), snapshots=False)

@@ -1,13 +1,13 @@
-"""Tests of hip_reflex.detector: once per push, hysteresis, hold times, re-arming, new pushes."""
+"""Tests of detector: once per push, hysteresis, hold times, re-arming, new pushes."""
 
 import math
 
-from hip_reflex.detector import DetectorConfig, PushDetector
-from hip_reflex.estimator import EstimatedState
-from hip_reflex.lipfm import advance_constant_torque, LipfmState
-from hip_reflex.robot_model import RobotModel
-from hip_reflex.solver import solve_primitive
-from hip_reflex.table1 import classify_disturbance
+from hip_reflex.estimation.detector import DetectorConfig, PushDetector
+from hip_reflex.estimation.estimator import EstimatedState
+from hip_reflex.model.lipfm import advance_constant_torque, LipfmState
+from hip_reflex.model.robot_model import RobotModel
+from hip_reflex.model.table1 import classify_disturbance
+from hip_reflex.planning.solver import solve_primitive
 import pytest
 
 MODEL = RobotModel()

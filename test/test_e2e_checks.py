@@ -16,8 +16,8 @@ until a state-based hand-over, at most the Commander's re-entries after it);
 import math
 
 from hip_reflex.errors import UnrecoverableDisturbance
-from hip_reflex.lipfm import LipfmState
-from hip_reflex.solver import solve_primitive
+from hip_reflex.model.lipfm import LipfmState
+from hip_reflex.planning.solver import solve_primitive
 import pytest
 from test_e2e_harness import EXPECTED_CLASS
 
@@ -124,7 +124,7 @@ def check_reflex(episode):
         assert handed_over, 'no hand-over to the LQR'
 
 
-#: Re-plans per push after a closed-loop hand-over (hip_reflex.commander's limit).
+#: Re-plans per push after a closed-loop hand-over (hip_reflex.control.commander's limit).
 MAX_REENTRIES = 2
 
 

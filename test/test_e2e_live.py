@@ -2,7 +2,7 @@
 End to end, the way a user runs it: installed executables, standing, then pushed.
 
 Each test launches ``sim_bridge`` and ``reflex_node`` from the colcon install
-with the launch file's YAML (:mod:`hip_reflex.live_trial`), lets the robot
+with the launch file's YAML (:mod:`hip_reflex.eval.live_trial`), lets the robot
 stand for 3 s, pushes it while it runs (an impulse on ``/sim_bridge/impulse``
 and a wrench on ``/push``), judges the recovery on the simulator's ground
 truth, and ends both processes with SIGINT: they must exit cleanly, and the
@@ -16,7 +16,7 @@ import signal
 import subprocess
 import time
 
-from hip_reflex.live_trial import executable, PAPER_PUSHES, Push, run_session
+from hip_reflex.eval.live_trial import executable, PAPER_PUSHES, Push, run_session
 import pytest
 
 pytestmark = pytest.mark.ros

@@ -1,11 +1,11 @@
-"""Tests of hip_reflex.estimator: the estimate, pitch extraction, and rejection of bad samples."""
+"""Tests of estimator: the estimate, pitch extraction, and rejection of bad samples."""
 
 import math
 
-from hip_reflex import leg_kinematics as lk
-from hip_reflex.estimator import (EstimatedState, Estimator, EstimatorConfig, ImuSample,
-                                  JointSample, REJECT_REASONS)
-from hip_reflex.robot_model import RobotModel
+from hip_reflex.estimation.estimator import (EstimatedState, Estimator, EstimatorConfig, ImuSample,
+                                             JointSample, REJECT_REASONS)
+from hip_reflex.model import leg_kinematics as lk
+from hip_reflex.model.robot_model import RobotModel
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
@@ -72,7 +72,7 @@ def test_rolling_foot_option():
 
 
 def test_lipfm_state():
-    pytest.importorskip('hip_reflex.lipfm')
+    pytest.importorskip('hip_reflex.model.lipfm')
     state = ready_estimator().state
     assert state.lipfm_state().as_tuple() == (state.x, state.x_dot, state.theta,
                                               state.theta_dot)

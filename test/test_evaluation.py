@@ -5,11 +5,11 @@ Recovery is the DESIGN.md 6 test on the ground truth; no timing assertions
 (simulated time only).
 """
 
-from hip_reflex.adaptation import AdaptationConfig
-from hip_reflex.control_defaults import IDENTIFIED
-from hip_reflex.evaluation import (controller_config, PAPER_SCENARIOS, recovery_time,
-                                   run_episode, Scenario)
-from hip_reflex.solver import solve_primitive
+from hip_reflex.control.control_defaults import IDENTIFIED
+from hip_reflex.estimation.adaptation import AdaptationConfig
+from hip_reflex.eval.evaluation import (controller_config, PAPER_SCENARIOS, recovery_time,
+                                        run_episode, Scenario)
+from hip_reflex.planning.solver import solve_primitive
 import numpy as np
 import pytest
 

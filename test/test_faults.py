@@ -1,5 +1,5 @@
 """
-Tests of hip_reflex.faults: the fault injector of the robustness Monte Carlo.
+Tests of hip_reflex.eval.faults: the fault injector of the robustness Monte Carlo.
 
 Closed-form checks: the CoM height error puts the true CoM at ``z0 c`` where
 the nominal estimator reads ``z0``; the pitch rotation adds exactly its angle
@@ -12,12 +12,12 @@ faults the wrapper is the bare plant.
 from dataclasses import replace
 import math
 
-from hip_reflex.estimator import Estimator, ImuSample, JointSample
-from hip_reflex.evaluation import controller_config, run_episode, Scenario
-from hip_reflex.faults import _pitch_rotate
-from hip_reflex.faults import (draw_faults, FaultConfig, FaultConfigError, FaultDraw,
-                               FaultyPlant, FaultySensors, NO_FAULTS, simulated_config)
-from hip_reflex.robot_model import RobotModel
+from hip_reflex.estimation.estimator import Estimator, ImuSample, JointSample
+from hip_reflex.eval.evaluation import controller_config, run_episode, Scenario
+from hip_reflex.eval.faults import _pitch_rotate
+from hip_reflex.eval.faults import (draw_faults, FaultConfig, FaultConfigError, FaultDraw,
+                                    FaultyPlant, FaultySensors, NO_FAULTS, simulated_config)
+from hip_reflex.model.robot_model import RobotModel
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np

@@ -16,8 +16,8 @@ stamps are not.
 
 import math
 
-from hip_reflex.estimator import Estimator, ImuSample, JointSample, REJECT_REASONS
-from hip_reflex.robot_model import RobotModel
+from hip_reflex.estimation.estimator import Estimator, ImuSample, JointSample, REJECT_REASONS
+from hip_reflex.model.robot_model import RobotModel
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np

@@ -1,9 +1,9 @@
-"""Tests of hip_reflex.identification: least squares on synthetic LIPFM data with known values."""
+"""Tests of identification: least squares on synthetic LIPFM data with known values."""
 
 import math
 
-from hip_reflex.identification import IdentificationError, identify_lipfm
-from hip_reflex.lipfm import _advance, LipfmParams
+from hip_reflex.estimation.identification import IdentificationError, identify_lipfm
+from hip_reflex.model.lipfm import _advance, LipfmParams
 import numpy as np
 import pytest
 

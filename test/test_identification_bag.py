@@ -2,11 +2,11 @@
 
 import math
 
-from hip_reflex.control_defaults import tuned_gain
-from hip_reflex.estimator import Estimator, ImuSample, JointSample
-from hip_reflex.identification import IdentificationError, identify_lipfm
-from hip_reflex.robot_model import RobotModel
-from hip_reflex.virtual_leg import joint_efforts
+from hip_reflex.control.control_defaults import tuned_gain
+from hip_reflex.estimation.estimator import Estimator, ImuSample, JointSample
+from hip_reflex.estimation.identification import IdentificationError, identify_lipfm
+from hip_reflex.model.robot_model import RobotModel
+from hip_reflex.model.virtual_leg import joint_efforts
 import numpy as np
 import pytest
 
@@ -21,7 +21,7 @@ def _header(t):
 
 def record(path, seconds=3.0):
     """Excite the SEA biped under the LQR; write a bag; return the in-memory arrays."""
-    from hip_reflex.bag import BagWriter
+    from hip_reflex.eval.bag import BagWriter
     from sim_bridge.plant import BipedPlant
     model = RobotModel()
     params = model.lipfm_params()
@@ -66,7 +66,7 @@ def record(path, seconds=3.0):
 
 
 def test_bag_round_trip_gives_the_in_memory_arrays_and_fit(tmp_path):
-    from hip_reflex.identification_bag import arrays_from_bag, identify_bag
+    from hip_reflex.eval.identification_bag import arrays_from_bag, identify_bag
     path = tmp_path / 'excitation.mcap'
     direct = record(path)
     arrays = arrays_from_bag(path)
@@ -81,8 +81,8 @@ def test_bag_round_trip_gives_the_in_memory_arrays_and_fit(tmp_path):
 
 
 def test_bag_without_commands_is_rejected(tmp_path):
-    from hip_reflex.bag import BagWriter
-    from hip_reflex.identification_bag import arrays_from_bag
+    from hip_reflex.eval.bag import BagWriter
+    from hip_reflex.eval.identification_bag import arrays_from_bag
     path = tmp_path / 'empty.mcap'
     with BagWriter(path) as bag:
         bag.add_topic('/joint_states', 'sensor_msgs/msg/JointState')

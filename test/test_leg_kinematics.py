@@ -1,9 +1,9 @@
-"""Tests of hip_reflex.leg_kinematics against independent computations."""
+"""Tests of hip_reflex.model.leg_kinematics against independent computations."""
 
 import math
 
-from hip_reflex import leg_kinematics as lk
-from hip_reflex.robot_model import RobotModel
+from hip_reflex.model import leg_kinematics as lk
+from hip_reflex.model.robot_model import RobotModel
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np

@@ -1,4 +1,4 @@
-"""Tests of hip_reflex.lipfm: parameters, state, stable offset and exact propagation."""
+"""Tests of hip_reflex.model.lipfm: parameters, state, stable offset and exact propagation."""
 
 import math
 import subprocess

@@ -5,7 +5,7 @@ Independent numerical reference for the LIPFM: scipy solve_ivp, segment by segme
 coordinates ``(x, x_dot, theta, theta_dot)`` with DOP853 at tight tolerances,
 one constant-torque segment at a time (so no switching instant is stepped
 over) and with ``max_step`` 1/20 of the segment being integrated.  It
-shares no code with :mod:`hip_reflex.lipfm`.  Other test modules import it.
+shares no code with :mod:`hip_reflex.model.lipfm`.  Other test modules import it.
 
 """
 

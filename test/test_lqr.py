@@ -1,7 +1,7 @@
-"""Tests of hip_reflex.lqr: Eq. (39), stability, optimality, discrete vs continuous, errors."""
+"""Tests of lqr: Eq. (39), stability, optimality, discrete vs continuous, errors."""
 
 from hip_reflex import InvalidParameter, LipfmParams
-from hip_reflex.lqr import closed_loop_eigenvalues, design_lqr, lipfm_matrices, lqr_torque
+from hip_reflex.control.lqr import closed_loop_eigenvalues, design_lqr, lipfm_matrices, lqr_torque
 import numpy as np
 import pytest
 from scipy.linalg import expm, solve_continuous_lyapunov
@@ -104,7 +104,7 @@ def test_bad_dt_and_params():
 
 
 def test_uncontrollable_pair_is_refused(monkeypatch):
-    import hip_reflex.lqr as lqr_module
+    import hip_reflex.control.lqr as lqr_module
     a_mat, _ = lipfm_matrices(ROBOT)
     # A torque that reaches only the trunk cannot steer the CoM.
     monkeypatch.setattr(lqr_module, 'lipfm_matrices',

@@ -13,8 +13,8 @@ running primitive.
 from contextlib import contextmanager
 from pathlib import Path
 
-from hip_reflex.control_defaults import IDENTIFIED, TUNED_Q, TUNED_R
-from hip_reflex.evaluation import controller_config
+from hip_reflex.control.control_defaults import IDENTIFIED, TUNED_Q, TUNED_R
+from hip_reflex.eval.evaluation import controller_config
 from hip_reflex.nodes.classifier_node import CLASSIFIER_SPECS
 from hip_reflex.nodes.generator_node import GENERATOR_SPECS
 from hip_reflex.nodes.lqr_node import LQR_SPECS
@@ -230,7 +230,7 @@ def test_composed_lqr_commands_with_the_gain_redesigned_for_the_identified_model
         gain = reflex.generator.adapted_gain()
         assert gain is not None and not commander.model_trusted
         q, r = reflex.lqr.config.q, reflex.lqr.config.r
-        from hip_reflex.control_defaults import lqr_gain
+        from hip_reflex.control.control_defaults import lqr_gain
         assert gain == pytest.approx(lqr_gain(commander.params, q, r))
         assert gain[0] != pytest.approx(reflex.lqr.config.gain[0], rel=1e-3)
         out = harness.tick(0.005, x=0.002)

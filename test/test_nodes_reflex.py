@@ -104,7 +104,7 @@ def seconds(duration):
 def test_standing_commands_values_order_and_names(rig):
     reflex, h = rig
     model = h.model
-    from hip_reflex.leg_kinematics import standing_pose
+    from hip_reflex.model.leg_kinematics import standing_pose
     q_hip, q_knee = standing_pose(model)
     knee = static_knee_effort(model, q_hip, q_knee)
     for k in range(10):
@@ -353,7 +353,7 @@ def test_start_up_values_are_validated():
 def test_stale_sensors_give_the_safe_command_then_resume():
     reflex, h = make(sensor_timeout=0.2)
     try:
-        from hip_reflex.leg_kinematics import standing_pose
+        from hip_reflex.model.leg_kinematics import standing_pose
         q_hip, q_knee = standing_pose(h.model)
         knee = static_knee_effort(h.model, q_hip, q_knee)
         for k in range(5):
@@ -378,9 +378,9 @@ def test_stale_sensors_give_the_safe_command_then_resume():
 
 
 def test_fast_saturated_law_equals_the_library_law():
-    from hip_reflex.estimator import EstimatedState
-    from hip_reflex.lipfm import LipfmState
-    from hip_reflex.lqr import lqr_torque
+    from hip_reflex.control.lqr import lqr_torque
+    from hip_reflex.estimation.estimator import EstimatedState
+    from hip_reflex.model.lipfm import LipfmState
     from hip_reflex.nodes.lqr_node import saturated_torque
     rng = np.random.default_rng(5)
     gain = (-1206.2, -243.3, -20.0, -18.36)

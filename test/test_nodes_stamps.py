@@ -8,8 +8,8 @@ samples instead of rejecting every sample as stale.  ROS_DOMAIN_ID comes
 from the environment; every wait is bounded; nothing asserts on timing.
 """
 
+from hip_reflex.estimation.stamp_reference import StampReference
 from hip_reflex.nodes.reflex_node import ReflexNode
-from hip_reflex.stamp_reference import StampReference
 import pytest
 import rclpy
 from rclpy.parameter import Parameter

@@ -58,7 +58,7 @@ def standalone(ros):
                                            'sensor_timeout:=5.0', *extra.get(name, ())),
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
              for name in ('disturbance_classifier', 'primitive_generator', 'lqr_fallback')]
-    from hip_reflex.robot_model import RobotModel
+    from hip_reflex.model.robot_model import RobotModel
     harness = Harness(RobotModel(), [])
     yield harness, procs
     harness.close()

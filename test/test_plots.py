@@ -1,13 +1,13 @@
-"""Tests of hip_reflex.episode (measures) and hip_reflex.plots on exact LIPFM episodes."""
+"""Tests of episode (measures) and hip_reflex.eval.plots on exact LIPFM episodes."""
 
 import math
 
-from hip_reflex.episode import (Episode, EpisodeError, measure, MIN_SETTLED, PlanInfo, Push,
-                                RECOVERED_S, recovery_time)
-from hip_reflex.lipfm import propagate, stable_offset
-from hip_reflex.plots import phase_portrait, PlotError, time_series
-from hip_reflex.robot_model import RobotModel
-from hip_reflex.solver import solve_primitive
+from hip_reflex.eval.episode import (Episode, EpisodeError, measure, MIN_SETTLED, PlanInfo, Push,
+                                     RECOVERED_S, recovery_time)
+from hip_reflex.eval.plots import phase_portrait, PlotError, time_series
+from hip_reflex.model.lipfm import propagate, stable_offset
+from hip_reflex.model.robot_model import RobotModel
+from hip_reflex.planning.solver import solve_primitive
 import numpy as np
 import pytest
 

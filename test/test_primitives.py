@@ -1,4 +1,4 @@
-"""Tests of hip_reflex.primitives: the bang-bang-bang torque profile."""
+"""Tests of hip_reflex.planning.primitives: the bang-bang-bang torque profile."""
 
 from hip_reflex import InvalidParameter, Primitive
 from hypothesis import given, settings, strategies as st

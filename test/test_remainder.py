@@ -1,13 +1,14 @@
-"""Tests of hip_reflex.remainder: the one- and two-segment remainders of a running primitive."""
+"""Tests of remainder: the one- and two-segment remainders of a running primitive."""
 
 import math
 
-from hip_reflex.control_defaults import IDENTIFIED
+from hip_reflex.control.control_defaults import IDENTIFIED
 from hip_reflex.errors import UnrecoverableDisturbance
-from hip_reflex.limits import pitch_peak
-from hip_reflex.lipfm import LipfmParams, propagate
-from hip_reflex.remainder import solve_final_two_level, solve_one_segment, solve_two_segments
-from hip_reflex.solver import solve_primitive
+from hip_reflex.model.lipfm import LipfmParams, propagate
+from hip_reflex.planning.limits import pitch_peak
+from hip_reflex.planning.remainder import (solve_final_two_level, solve_one_segment,
+                                           solve_two_segments)
+from hip_reflex.planning.solver import solve_primitive
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import pytest

@@ -1,13 +1,13 @@
-"""Tests of hip_reflex.replanner: closed-loop followers on the exact LIPFM, config, orbit tail."""
+"""Tests of replanner: closed-loop followers on the exact LIPFM, config, orbit tail."""
 
 import math
 
-from hip_reflex.commander import primitive_average
-from hip_reflex.control_defaults import IDENTIFIED, tuned_gain
-from hip_reflex.lipfm import _advance, LipfmParams
-from hip_reflex.replanner import (ClosedLoopConfig, orbit_deviation, orbit_reference,
-                                  primitive_mean, ReplanningFollower, TrackingFollower)
-from hip_reflex.solver import solve_primitive
+from hip_reflex.control.commander import primitive_average
+from hip_reflex.control.control_defaults import IDENTIFIED, tuned_gain
+from hip_reflex.control.replanner import (ClosedLoopConfig, orbit_deviation, orbit_reference,
+                                          primitive_mean, ReplanningFollower, TrackingFollower)
+from hip_reflex.model.lipfm import _advance, LipfmParams
+from hip_reflex.planning.solver import solve_primitive
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import pytest
@@ -132,8 +132,8 @@ def test_pitch_guard_latches_until_the_trunk_stops_then_retracks_once():
 
 
 def test_tuned_gain_equals_the_lqr_module_for_diagonal_weights():
-    from hip_reflex.control_defaults import lqr_gain, TUNED_Q, TUNED_R
-    from hip_reflex.lqr import design_lqr
+    from hip_reflex.control.control_defaults import lqr_gain, TUNED_Q, TUNED_R
+    from hip_reflex.control.lqr import design_lqr
     import numpy as np
     expected = np.asarray(design_lqr(PARAMS, TUNED_Q, TUNED_R)).ravel()
     assert np.allclose(lqr_gain(PARAMS, TUNED_Q, TUNED_R), expected, rtol=1e-9)

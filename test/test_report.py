@@ -1,13 +1,13 @@
-"""Tests of hip_reflex.report: the Markdown report and the self-contained HTML page."""
+"""Tests of hip_reflex.eval.report: the Markdown report and the self-contained HTML page."""
 
 import base64
 import math
 import re
 
-from hip_reflex.episode import Episode, measure, PlanInfo, Push
-from hip_reflex.plots import phase_portrait
-from hip_reflex.report import (build_blocks, episode_row, HEADER, render_markdown, ReportError,
-                               summary_table, write_report)
+from hip_reflex.eval.episode import Episode, measure, PlanInfo, Push
+from hip_reflex.eval.plots import phase_portrait
+from hip_reflex.eval.report import (build_blocks, episode_row, HEADER, render_markdown,
+                                    ReportError, summary_table, write_report)
 import numpy as np
 import pytest
 

@@ -1,8 +1,8 @@
-"""Tests of hip_reflex.robot_model: defaults, validation, from_dict, LIPFM parameters."""
+"""Tests of hip_reflex.model.robot_model: defaults, validation, from_dict, LIPFM parameters."""
 
 import math
 
-from hip_reflex.robot_model import InvalidRobotModel, JOINT_ROLES, RobotModel
+from hip_reflex.model.robot_model import InvalidRobotModel, JOINT_ROLES, RobotModel
 import pytest
 
 
@@ -90,7 +90,7 @@ def test_from_dict_bad_value_names_parameter():
 
 
 def test_lipfm_params():
-    pytest.importorskip('hip_reflex.lipfm')
+    pytest.importorskip('hip_reflex.model.lipfm')
     params = RobotModel().lipfm_params()
     assert params.mass == pytest.approx(21.8)
     assert params.com_height == 0.4

@@ -3,22 +3,22 @@ Dynamics of the simulated biped against the LIPFM (DESIGN.md 4.1-4.3).
 
 * zero hip torque after a small impulse: the robot falls (unstable stance);
 * a test-local LQR on (x, x_dot, theta, theta_dot) keeps it up;
-* ideal actuators + knee height hold (hip_reflex.virtual_leg) + an STB
+* ideal actuators + knee height hold (hip_reflex.model.virtual_leg) + an STB
   bang-bang-bang hip torque: the simulated state follows the LIPFM closed form
   within the tolerances below, and the mismatch shrinks with the leg mass.
 
-The knee height hold is H4's ``hip_reflex.virtual_leg.joint_efforts``; the hip
-torque is H1's ``hip_reflex.solver.solve_primitive`` (STB, UTB). The reference
+The knee height hold is H4's ``hip_reflex.model.virtual_leg.joint_efforts``; the hip
+torque is H1's ``hip_reflex.planning.solver.solve_primitive`` (STB, UTB). The reference
 trajectory is a test-local closed form (cosh/sinh, DESIGN.md 4.3), and the STB
 duration is cross-checked against a local bracketed root of S(T) = 0.
 """
 
 import math
 
-from hip_reflex.lipfm import LipfmParams
-from hip_reflex.robot_model import RobotModel
-from hip_reflex.solver import solve_primitive
-from hip_reflex.virtual_leg import joint_efforts
+from hip_reflex.model.lipfm import LipfmParams
+from hip_reflex.model.robot_model import RobotModel
+from hip_reflex.model.virtual_leg import joint_efforts
+from hip_reflex.planning.solver import solve_primitive
 import numpy as np
 import pytest
 from scipy.linalg import solve_continuous_are

@@ -1,13 +1,13 @@
-"""Tests of hip_reflex.solver: exactness, the paper's figures, the universal solver, errors."""
+"""Tests of solver: exactness, the paper's figures, the universal solver, errors."""
 
 import math
 
-from hip_reflex import (InvalidParameter, InvalidState, LipfmParams, LipfmState,
-                        posture_lambda, posture_sign, posture_t_min, pratt_duration, propagate,
-                        solve_primitive, solve_universal, stable_offset, stb_duration,
-                        switch_fractions, UnrecoverableDisturbance)
-from hip_reflex.posture import offset_gap
-from hip_reflex.solver import default_max_duration
+from hip_reflex import (InvalidParameter, InvalidState, LipfmParams, LipfmState, posture_lambda,
+                        posture_sign, posture_t_min, pratt_duration, propagate, solve_primitive,
+                        solve_universal, stable_offset, stb_duration, switch_fractions,
+                        UnrecoverableDisturbance)
+from hip_reflex.model.posture import offset_gap
+from hip_reflex.planning.solver import default_max_duration
 from hypothesis import assume, given, settings, strategies as st
 import numpy as np
 import pytest
@@ -317,7 +317,7 @@ def test_g_increases_on_the_feasible_set():
     posture (omega^2 theta0 / sigma, omega theta_dot0 / sigma) and omega T.
 
     """
-    from hip_reflex.batch import _residual
+    from hip_reflex.planning.batch import _residual
     grid = np.linspace(-4.0, 4.0, 41)
     for u in grid:
         for v in grid:

@@ -1,8 +1,8 @@
-"""Tests of hip_reflex.batch.solve_primitives_batch against the scalar solver."""
+"""Tests of hip_reflex.planning.batch.solve_primitives_batch against the scalar solver."""
 
 from hip_reflex import InvalidParameter, InvalidState, LipfmParams, solve_primitive
 from hip_reflex import UnrecoverableDisturbance
-from hip_reflex.batch import REASON_CODES, solve_primitives_batch
+from hip_reflex.planning.batch import REASON_CODES, solve_primitives_batch
 import numpy as np
 import pytest
 

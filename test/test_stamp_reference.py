@@ -1,9 +1,9 @@
-"""Tests of ``hip_reflex.stamp_reference`` (the receiver's ``now`` for the future check)."""
+"""Tests of ``stamp_reference`` (the receiver's ``now`` for the future check)."""
 
-from hip_reflex.estimator import Estimator, EstimatorConfig, ImuSample, JointSample
-from hip_reflex.leg_kinematics import standing_pose
-from hip_reflex.robot_model import RobotModel
-from hip_reflex.stamp_reference import StampReference, STREAM_TOLERANCE
+from hip_reflex.estimation.estimator import Estimator, EstimatorConfig, ImuSample, JointSample
+from hip_reflex.estimation.stamp_reference import StampReference, STREAM_TOLERANCE
+from hip_reflex.model.leg_kinematics import standing_pose
+from hip_reflex.model.robot_model import RobotModel
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import pytest

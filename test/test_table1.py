@@ -5,7 +5,7 @@ import math
 from hip_reflex import (classify_disturbance, InvalidParameter, InvalidState, LipfmParams,
                         posture_lambda, posture_t_min, solve_primitive, solve_universal,
                         switch_fractions)
-from hip_reflex.posture import offset_gap
+from hip_reflex.model.posture import offset_gap
 from hypothesis import assume, given, settings, strategies as st
 import pytest
 

@@ -1,6 +1,6 @@
-"""Tests of hip_reflex.tick_period (the measured tick period)."""
+"""Tests of hip_reflex.estimation.tick_period (the measured tick period)."""
 
-from hip_reflex.tick_period import TickPeriod
+from hip_reflex.estimation.tick_period import TickPeriod
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import pytest

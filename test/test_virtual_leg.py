@@ -1,10 +1,10 @@
-"""Tests of hip_reflex.virtual_leg: statics, torque realisation, signs, limits."""
+"""Tests of hip_reflex.model.virtual_leg: statics, torque realisation, signs, limits."""
 
 import math
 
-from hip_reflex import leg_kinematics as lk
-from hip_reflex.robot_model import RobotModel
-from hip_reflex.virtual_leg import ground_force, HeightGains, joint_efforts, trunk_torque
+from hip_reflex.model import leg_kinematics as lk
+from hip_reflex.model.robot_model import RobotModel
+from hip_reflex.model.virtual_leg import ground_force, HeightGains, joint_efforts, trunk_torque
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np

@@ -3,10 +3,10 @@
 
 Every tick it publishes the estimated state on ``~/state`` (labelled
 Float64MultiArray, ``STATE_LABELS``).  The push detector
-(``hip_reflex.detector``: thresholds on |S|, |theta| and |theta_dot| with
+(``hip_reflex.estimation.detector``: thresholds on |S|, |theta| and |theta_dot| with
 hysteresis, and a jump test for a new push while disarmed) fires once per
 push; the state of that tick is frozen, classified by Table 1
-(``hip_reflex.table1.classify_disturbance`` with the tolerances
+(``hip_reflex.model.table1.classify_disturbance`` with the tolerances
 ``classification.*``) and published once on
 ``~/disturbance`` (``DISTURBANCE_LABELS``).  In ``reflex_node`` the same
 :class:`~hip_reflex.nodes.report.DisturbanceReport` is handed in-process to
@@ -17,7 +17,7 @@ recovered (below the clear thresholds for ``detection.clear_hold``).
 from dataclasses import dataclass
 from typing import Optional
 
-from hip_reflex.detector import DetectorConfig, PushDetector
+from hip_reflex.estimation.detector import DetectorConfig, PushDetector
 from hip_reflex.nodes import diagnostics as diag
 from hip_reflex.nodes.conversions import make_estimator, state_to_msg
 from hip_reflex.nodes.layouts import LabelledArray, STATE_LABELS

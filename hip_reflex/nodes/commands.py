@@ -15,8 +15,8 @@ it is counted (``guard_nonfinite``, ``guard_clamped`` in the diagnostics).
 import math
 from typing import List, Sequence, Tuple
 
-from hip_reflex.robot_model import RobotModel
-from hip_reflex.virtual_leg import joint_efforts
+from hip_reflex.model.robot_model import RobotModel
+from hip_reflex.model.virtual_leg import joint_efforts
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
@@ -34,7 +34,7 @@ def efforts_for(model: RobotModel, tau: float, estimate, gains) -> Tuple[float, 
     """
     Return the joint efforts for hip torque ``tau`` with the knee height hold.
 
-    ``hip_reflex.virtual_leg.joint_efforts`` on the estimate; if it refuses the
+    ``hip_reflex.model.virtual_leg.joint_efforts`` on the estimate; if it refuses the
     state (CoM at or below the ground: the robot fell), the hips still get
     ``-tau / 2`` and the knees 0 N m (there is no height to hold).
     """

@@ -1,8 +1,8 @@
 """
 Messages to and from the ROS-free dataclasses.
 
-``sensor_msgs/JointState`` -> :class:`hip_reflex.estimator.JointSample`,
-``sensor_msgs/Imu`` -> :class:`hip_reflex.estimator.ImuSample` (the
+``sensor_msgs/JointState`` -> :class:`hip_reflex.estimation.estimator.JointSample`,
+``sensor_msgs/Imu`` -> :class:`hip_reflex.estimation.estimator.ImuSample` (the
 estimator validates the content and counts rejections), stamps to and from
 ``builtin_interfaces/Time``, and the estimate to the labelled ``~/state``
 array.  A conversion only copies (or wraps); it raises ``ValueError``/``TypeError`` on a
@@ -12,10 +12,10 @@ message it cannot read at all (the callbacks count and drop those).
 import math
 from typing import Optional
 
-from hip_reflex.estimator import Estimator, EstimatorConfig, ImuSample, JointSample
+from hip_reflex.estimation.estimator import Estimator, EstimatorConfig, ImuSample, JointSample
+from hip_reflex.estimation.stamp_reference import STREAM_TOLERANCE
+from hip_reflex.model.robot_model import RobotModel
 from hip_reflex.nodes.layouts import labelled_array, LabelledArray, STATE_LABELS
-from hip_reflex.robot_model import RobotModel
-from hip_reflex.stamp_reference import STREAM_TOLERANCE
 from rclpy.duration import Duration
 from rclpy.time import Time
 from std_msgs.msg import Float64MultiArray
@@ -66,7 +66,7 @@ def make_estimator(model: RobotModel) -> Estimator:
     Return a fresh estimator for ``model``.
 
     Its future-stamp tolerance is ``STREAM_TOLERANCE``: the nodes check each
-    stream against its own time base (``hip_reflex.stamp_reference``).
+    stream against its own time base (``hip_reflex.estimation.stamp_reference``).
     """
     return Estimator(model, EstimatorConfig(future_tolerance=STREAM_TOLERANCE))
 

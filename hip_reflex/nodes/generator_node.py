@@ -1,14 +1,14 @@
 """
-``primitive_generator``: the push reflex, through ``hip_reflex.commander.Commander``.
+``primitive_generator``: the push reflex, through ``hip_reflex.control.commander.Commander``.
 
-The node holds a :class:`~hip_reflex.commander.Commander` (the single-commander
-state machine of the no-ROS runner ``hip_reflex.evaluation``) and ticks it on
+The node holds a :class:`~hip_reflex.control.commander.Commander` (the single-commander
+state machine of the no-ROS runner ``hip_reflex.eval.evaluation``) and ticks it on
 every sensor tick with the tick's estimate and, when the classifier reported a
 push (in-process in ``reflex_node``; standalone, ``/disturbance_classifier/
 disturbance`` as it arrives), the push.  It commands the tick (hips
 ``-tau/2`` each, knees from the virtual-leg height hold) exactly when the
 Commander's mode is ``PRIMITIVE`` or ``UNRECOVERABLE``; otherwise the LQR
-commands.  The ``controller`` parameter (:data:`hip_reflex.replanner.CONTROLLERS`):
+commands.  The ``controller`` parameter (:data:`hip_reflex.control.replanner.CONTROLLERS`):
 
 ``closed_loop`` (default), ``tracking``, ``replan``
     The closed-loop follower runs every tick from the tick's estimate
@@ -27,7 +27,7 @@ commands.  The ``controller`` parameter (:data:`hip_reflex.replanner.CONTROLLERS
     No primitive: the LQR alone (pushes are still detected and reported).
     ``enabled: false`` is the same whatever ``controller`` says.
 
-Online identification (``adaptation.*``, :mod:`hip_reflex.adaptation`): the
+Online identification (``adaptation.*``, :mod:`hip_reflex.estimation.adaptation`): the
 Commander fits the LIPFM torque gains ``a = 1/(m z0)`` and ``c = 1/J`` from the
 response to its own commands, re-designs the LQR (the LQR node's ``q``, ``r``)
 for them, plans the next primitive with them, and plans no primitive (the LQR
@@ -58,10 +58,12 @@ from dataclasses import dataclass, replace
 import time
 from typing import Optional
 
-from hip_reflex.adaptation import AdaptationConfig, TorqueGainIdentifier
-from hip_reflex.commander import Commander, CommanderConfig, Mode
-from hip_reflex.control_defaults import lqr_gain, TUNED_Q, TUNED_R
-from hip_reflex.detector import DisturbanceEvent
+from hip_reflex.control.commander import Commander, CommanderConfig, Mode
+from hip_reflex.control.control_defaults import lqr_gain, TUNED_Q, TUNED_R
+from hip_reflex.control.replanner import ClosedLoopConfig, CONTROLLERS
+from hip_reflex.estimation.adaptation import AdaptationConfig, TorqueGainIdentifier
+from hip_reflex.estimation.detector import DisturbanceEvent
+from hip_reflex.model.virtual_leg import joint_efforts
 from hip_reflex.nodes import diagnostics as diag
 from hip_reflex.nodes.commands import CommandOutput
 from hip_reflex.nodes.conversions import duration_to_msg, make_estimator, stamp_to_msg
@@ -69,8 +71,6 @@ from hip_reflex.nodes.params import ParameterRejected, ParamSpec, ValidatedParam
 from hip_reflex.nodes.report import DisturbanceReport
 from hip_reflex.nodes.sensor_input import SensorInput
 from hip_reflex.nodes.shared import shared_config_from, SHARED_SPECS, SharedConfig
-from hip_reflex.replanner import ClosedLoopConfig, CONTROLLERS
-from hip_reflex.virtual_leg import joint_efforts
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool, Float64MultiArray
@@ -401,7 +401,7 @@ class PrimitiveGenerator(Node):
 
     def last_command(self):
         """
-        Return the Commander's :class:`~hip_reflex.commander.Command` of the last tick.
+        Return the Commander's :class:`~hip_reflex.control.commander.Command` of the last tick.
 
         In ``reflex_node`` the LQR node publishes it when no primitive covers
         the tick (one control path).
@@ -585,7 +585,7 @@ def _planned_efforts(model, theta: float, x: float, config, tau: float):
     state, with the legs in the standing pose for that trunk pitch and the CoM
     at z0 (what the hold aims for).
     """
-    from hip_reflex.leg_kinematics import standing_pose
+    from hip_reflex.model.leg_kinematics import standing_pose
     q_hip, q_knee = standing_pose(model, pitch=theta)
     return joint_efforts(model, tau, theta, q_hip, q_knee, x, model.com_height, 0.0,
                          gains=config.height_gains)

@@ -3,18 +3,18 @@
 
 Saturated LQR on the LIPFM (paper Eq. 39): ``tau = clip(-K s, +-tau_max)``
 with ``s = [x, x_dot, theta, theta_dot]`` (the law of
-``hip_reflex.lqr.lqr_torque``, see :func:`saturated_torque`) and
+``hip_reflex.control.lqr.lqr_torque``, see :func:`saturated_torque`) and
 ``K`` from the ``q`` (diagonal of Q) and ``r`` parameters
-(``hip_reflex.lqr.design_lqr``, recomputed when
+(``hip_reflex.control.lqr.design_lqr``, recomputed when
 either changes; a Q/R that gives no stabilising gain is refused).  Knees: the
 same virtual-leg height hold as the generator.
 
-Defaults: the tuned weights (``hip_reflex.control_defaults.TUNED_Q``,
+Defaults: the tuned weights (``hip_reflex.control.control_defaults.TUNED_Q``,
 ``TUNED_R``) on the shared ``lipfm.*`` model (by default the identified one),
 i.e. ``control_defaults.tuned_gain()``.
 
 One control path (composed mode): in ``reflex_node`` every tick's torque
-comes from the generator's Commander (``hip_reflex.commander.Commander``,
+comes from the generator's Commander (``hip_reflex.control.commander.Commander``,
 the code that the no-ROS runner and every sweep tick too).  When no
 primitive covers the tick, this node publishes the Commander's STANDING
 command (the saturated LQR with the gain re-designed by the online
@@ -40,8 +40,8 @@ the sensors return.
 from dataclasses import dataclass
 from typing import Callable, Optional, Tuple
 
-from hip_reflex.control_defaults import TUNED_Q, TUNED_R
-from hip_reflex.lqr import design_lqr, saturated_law
+from hip_reflex.control.control_defaults import TUNED_Q, TUNED_R
+from hip_reflex.control.lqr import design_lqr, saturated_law
 from hip_reflex.nodes import diagnostics as diag
 from hip_reflex.nodes.commands import CommandOutput, efforts_for
 from hip_reflex.nodes.conversions import make_estimator, stamp_to_seconds
@@ -106,9 +106,9 @@ def saturated_torque(gain, estimate, tau_max: float) -> float:
     """
     Return ``clip(-K s, -tau_max, tau_max)`` [N m] for the estimate (paper Eq. 39).
 
-    ``hip_reflex.lqr.saturated_law`` (no per-call validation: K was validated
+    ``hip_reflex.control.lqr.saturated_law`` (no per-call validation: K was validated
     once when designed); this runs in the control path of every tick.  The
-    tests check it gives the torque of ``hip_reflex.lqr.lqr_torque``.
+    tests check it gives the torque of ``hip_reflex.control.lqr.lqr_torque``.
     """
     return saturated_law(gain, estimate.x, estimate.x_dot, estimate.theta,
                          estimate.theta_dot, tau_max)
@@ -126,7 +126,7 @@ class LqrFallback(Node):
     primitive_active : callable, optional
         In-process arbiter ``primitive_active(stamp) -> bool`` (composed mode).
     command_source : callable, optional
-        In-process ``command_source() -> hip_reflex.commander.Command``: the
+        In-process ``command_source() -> hip_reflex.control.commander.Command``: the
         Commander's command of the current tick, which this node publishes
         when no primitive covers the tick (composed mode: one control path).
     **kwargs

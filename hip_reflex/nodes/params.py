@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import math
 from typing import Any, Callable, Dict, Mapping, Optional, Sequence, Tuple
 
-from hip_reflex.robot_model import JOINT_ROLES, RobotModel
+from hip_reflex.model.robot_model import JOINT_ROLES, RobotModel
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult)
 
@@ -113,7 +113,7 @@ class ParamSpec:
 
 # --------------------------------------------------------------------------- tables
 #: The robot model, shared by every node (YAML section ``/**``). ``field`` of
-#: :class:`hip_reflex.robot_model.RobotModel` in ``ROBOT_FIELDS``.
+#: :class:`hip_reflex.model.robot_model.RobotModel` in ``ROBOT_FIELDS``.
 ROBOT_SPECS: Tuple[ParamSpec, ...] = (
     ParamSpec('joints', list(JOINT_ROLES),
               'Joint names in command order: left hip, left knee, right hip, right knee; '

@@ -12,7 +12,7 @@ this fixed order::
     (then the non-critical outputs: ~/state)
 
 Every tick's torque has one source, the generator's Commander
-(``hip_reflex.commander.Commander``, the code the no-ROS runner and the sweeps
+(``hip_reflex.control.commander.Commander``, the code the no-ROS runner and the sweeps
 tick): the generator publishes it while a primitive (or best effort) runs,
 the LQR node publishes the same Commander's STANDING command otherwise.  The
 LQR asks the generator in-process whether a primitive covers the tick, so

@@ -8,10 +8,9 @@ the wire it is the labelled ``~/disturbance`` array (``DISTURBANCE_LABELS``).
 
 from dataclasses import dataclass
 
-from hip_reflex.lipfm import LipfmState
-from hip_reflex.nodes.layouts import (
-    DISTURBANCE_LABELS, KIND_CODES, KIND_NAMES, labelled_array, LayoutMismatch,
-    read_labelled)
+from hip_reflex.model.lipfm import LipfmState
+from hip_reflex.nodes.layouts import (DISTURBANCE_LABELS, KIND_CODES, KIND_NAMES, labelled_array,
+                                      LayoutMismatch, read_labelled)
 from std_msgs.msg import Float64MultiArray
 
 

@@ -2,7 +2,7 @@
 The safe command sent while the sensors are STALE.
 
 Without fresh sensor data no feedback is trustworthy, so the reflex neither
-balances nor plans.  The safe command (the rule of ``hip_reflex.commander``):
+balances nor plans.  The safe command (the rule of ``hip_reflex.control.commander``):
 
 * hips: 0 N m (a hip torque computed from old data can push the wrong way;
   zero cannot);
@@ -18,9 +18,9 @@ fresh state.  Any primitive in progress is dropped.
 
 from typing import Optional, Tuple
 
-from hip_reflex.leg_kinematics import standing_pose
-from hip_reflex.robot_model import RobotModel
-from hip_reflex.virtual_leg import HeightGains, joint_efforts
+from hip_reflex.model.leg_kinematics import standing_pose
+from hip_reflex.model.robot_model import RobotModel
+from hip_reflex.model.virtual_leg import HeightGains, joint_efforts
 
 _NO_FEEDBACK = HeightGains(0.0, 0.0)
 
@@ -34,7 +34,7 @@ def safe_efforts(model: RobotModel, estimate: Optional[object] = None
     ----------
     model : RobotModel
         The robot.
-    estimate : hip_reflex.estimator.EstimatedState, optional
+    estimate : hip_reflex.estimation.estimator.EstimatedState, optional
         The last good estimate; None: the nominal standing pose.
 
     """

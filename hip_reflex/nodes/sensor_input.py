@@ -34,7 +34,7 @@ composed ``reflex_node`` has exactly one, each standalone node has its own.
   (``malformed_joint_states``, ``malformed_imu``) and dropped; samples the
   estimator rejects are counted per reason (``rejected_<reason>``).
 * Future stamps: each sample is checked against ``now`` of its stream's
-  :class:`hip_reflex.stamp_reference.StampReference` on the node's ROS clock
+  :class:`hip_reflex.estimation.stamp_reference.StampReference` on the node's ROS clock
   (sim time under ``use_sim_time``): the stream may not run ahead of the
   node's clock by more than ``EstimatorConfig.future_tolerance`` since its
   last accepted sample, whatever the offset between the robot's clock and
@@ -47,10 +47,10 @@ from dataclasses import dataclass
 import time
 from typing import Callable, Optional
 
-from hip_reflex.estimator import EstimatedState
+from hip_reflex.estimation.estimator import EstimatedState
+from hip_reflex.estimation.stamp_reference import StampReference
+from hip_reflex.estimation.tick_period import TickPeriod
 from hip_reflex.nodes import conversions
-from hip_reflex.stamp_reference import StampReference
-from hip_reflex.tick_period import TickPeriod
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidHandle
@@ -67,7 +67,7 @@ class Tick:
     ----------
     stamp : float
         Stamp of the ``/joint_states`` message [s] (sim time with ``/clock``).
-    estimate : hip_reflex.estimator.EstimatedState
+    estimate : hip_reflex.estimation.estimator.EstimatedState
         x, x_dot, theta, theta_dot, z, z_dot, q_hip, q_knee (conventions.md).
 
     """
@@ -84,7 +84,7 @@ class SensorInput:
     ----------
     node : rclpy.node.Node
         Owner of the subscriptions and the watchdog timer.
-    estimator : hip_reflex.estimator.Estimator
+    estimator : hip_reflex.estimation.estimator.Estimator
         Validates and fuses the samples; replaced on a model change through
         :meth:`set_estimator`.
     tick_config : callable
@@ -287,7 +287,7 @@ class SensorInput:
         """
         Count missed periods (stamp gaps) and late ticks (wall-clock gaps).
 
-        The period is measured (:class:`hip_reflex.tick_period.TickPeriod`,
+        The period is measured (:class:`hip_reflex.estimation.tick_period.TickPeriod`,
         ``1 / control_rate`` until measured).  A tick whose stamp follows the
         last tick's by more than 1.5 periods missed ``round(gap / period) - 1``
         periods (samples never ticked on: dropped by the best-effort queue or

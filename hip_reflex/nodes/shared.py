@@ -8,7 +8,7 @@ diagnostics warn, and the tick settings are declared by every node;
 
 The LIPFM model of the controller (detector, planner, LQR design) is NOT the
 nominal ``RobotModel.lipfm_params()`` but, by default, the effective model
-identified on the simulated SEA biped (``hip_reflex.control_defaults.IDENTIFIED``,
+identified on the simulated SEA biped (``hip_reflex.control.control_defaults.IDENTIFIED``,
 docs/control.md): ``lipfm.mass``, ``lipfm.com_height`` and ``lipfm.inertia``
 are parameters so that a user puts their own robot's identified values in
 YAML; ``tau_max`` and ``gravity`` come from the robot model.
@@ -17,13 +17,12 @@ YAML; ``tau_max`` and ``gravity`` come from the robot model.
 from dataclasses import dataclass
 from typing import Any, Mapping, Tuple
 
-from hip_reflex.control_defaults import IDENTIFIED
-from hip_reflex.lipfm import LipfmParams
-from hip_reflex.nodes.params import (
-    ParameterRejected, ParamSpec, robot_model_from, ROBOT_SPECS, tick_config_from, TICK_SPECS,
-    TickConfig)
-from hip_reflex.robot_model import RobotModel
-from hip_reflex.virtual_leg import HeightGains
+from hip_reflex.control.control_defaults import IDENTIFIED
+from hip_reflex.model.lipfm import LipfmParams
+from hip_reflex.model.robot_model import RobotModel
+from hip_reflex.model.virtual_leg import HeightGains
+from hip_reflex.nodes.params import (ParameterRejected, ParamSpec, robot_model_from, ROBOT_SPECS,
+                                     tick_config_from, TICK_SPECS, TickConfig)
 
 #: The controller's LIPFM model (defaults: identified on the simulated SEA biped).
 LIPFM_SPECS: Tuple[ParamSpec, ...] = (

@@ -6,16 +6,16 @@ Sensor messages of a standing robot in a given LIPFM state (for tests and demos)
 its whole-robot CoM at ``(x, z)`` over the foot, moving at ``(x_dot, z_dot)``,
 and the trunk at pitch ``theta`` turning at ``theta_dot``: the inverse of the
 estimator, built from the effective foot-to-CoM chain of
-:mod:`hip_reflex.leg_kinematics` (closed-form two-link inverse kinematics,
+:mod:`hip_reflex.model.leg_kinematics` (closed-form two-link inverse kinematics,
 knee bent forward; both legs alike; a foot sphere rolling without slipping).
 """
 
 import math
 from typing import Optional, Tuple
 
-from hip_reflex.leg_kinematics import effective_lengths
+from hip_reflex.model.leg_kinematics import effective_lengths
+from hip_reflex.model.robot_model import RobotModel
 from hip_reflex.nodes.conversions import stamp_to_msg
-from hip_reflex.robot_model import RobotModel
 from sensor_msgs.msg import Imu, JointState
 
 

@@ -1,0 +1,105 @@
+"""
+Default model and LQR of the closed-loop reflex (issue 6 items 1 and 5).
+
+* :data:`IDENTIFIED` holds the effective LIPFM parameters of the simulated SEA
+  biped identified by :mod:`hip_reflex.estimation.identification` (``scripts/identify_sim.py``;
+  numbers and residuals in docs/control.md).  They differ from the nominal
+  ``RobotModel().lipfm_params()`` because the legs (1.8 kg of 21.8 kg) swing
+  with the trunk and the foot rolls.
+* :data:`TUNED_Q` and :data:`TUNED_R` are the LQR weights found by the search
+  of ``benchmarks/search_lqr.py`` (best recovery time without falling on the
+  paper's scenarios, docs/control.md); the tuned LQR is both the baseline and
+  the tail after a primitive.
+
+"""
+
+import math
+
+from hip_reflex.model.lipfm import LipfmParams
+import numpy as np
+from scipy.linalg import solve_continuous_are
+
+__all__ = ['IDENTIFIED', 'IDENTIFIED_DELAY', 'TUNED_Q', 'TUNED_R', 'lqr_gain', 'model_matrices',
+           'tuned_gain']
+
+#: Effective LIPFM of the simulated SEA biped (``scripts/identify_sim.py``):
+#: ``omega = sqrt(g / com_height)``, torque gain ``1 / (mass com_height)``,
+#: ``inertia``.  ``tau_max`` is the hip limit, not identified.
+IDENTIFIED = LipfmParams(mass=22.0397, com_height=0.40993, inertia=1.6119,
+                         tau_max=20.0)
+
+#: Effective delay of the hip torque behind the command [s] (identified with
+#: the parameters; the SEA's lag, docs/simulation.md).
+IDENTIFIED_DELAY = 0.003
+
+#: Tuned LQR state weights on ``(x, x_dot, theta, theta_dot)``.
+TUNED_Q = (68.93, 33.58, 915.8, 67.98)
+
+#: Tuned LQR torque weight.
+TUNED_R = 1.0
+
+
+def model_matrices(params):
+    """
+    Return ``(A, B)`` of the LIPFM ``s_dot = A s + B tau`` (DESIGN.md 4.1, paper Eqs. 3-4).
+
+    ``s = (x, x_dot, theta, theta_dot)``; ``x_ddot = omega^2 x - tau / (m z0)``,
+    ``theta_ddot = tau / J``.
+    """
+    w2 = params.omega ** 2
+    a = np.array([[0.0, 1.0, 0.0, 0.0], [w2, 0.0, 0.0, 0.0],
+                  [0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0]])
+    b = np.array([[0.0], [-1.0 / (params.mass * params.com_height)], [0.0],
+                  [1.0 / params.inertia]])
+    return a, b
+
+
+def lqr_gain(params, q, r):
+    """
+    Continuous LQR gain ``K`` of ``tau = -K s`` for the LIPFM (paper Eq. 39).
+
+    ``K = R^-1 B^T P`` with ``P`` from the continuous algebraic Riccati
+    equation (:func:`scipy.linalg.solve_continuous_are`).
+
+    Parameters
+    ----------
+    params : LipfmParams
+        Model parameters.
+    q : sequence of 4 or 5 float
+        Diagonal of ``Q`` (weights on ``x, x_dot, theta, theta_dot``), each >= 0;
+        a fifth entry ``q_S`` adds ``q_S v v^T`` with ``v = (omega, 1, 0, 0)``,
+        a weight on the stable offset ``S = omega x + x_dot``, the quantity the
+        recovery test measures (the stable mode needs no weight).
+    r : float
+        Torque weight ``R`` > 0.
+
+    Returns
+    -------
+    tuple of 4 float
+        ``K`` [N, N s, N m, N m s].
+
+    Raises
+    ------
+    ValueError
+        If ``q`` is not 4 finite non-negative numbers or ``r`` is not finite > 0.
+
+    """
+    if not isinstance(params, LipfmParams):
+        raise ValueError(f'params must be a LipfmParams, got {params!r}')
+    q = np.asarray(q, dtype=float).ravel()
+    if q.shape not in ((4,), (5,)) or not np.all(np.isfinite(q)) or np.any(q < 0.0):
+        raise ValueError(f'q must be 4 or 5 finite numbers >= 0, got {q!r}')
+    if isinstance(r, bool) or not math.isfinite(float(r)) or float(r) <= 0.0:
+        raise ValueError(f'r must be finite and > 0, got {r!r}')
+    a, b = model_matrices(params)
+    weights = np.diag(q[:4])
+    if q.size == 5:  # weight on the stable offset S = omega x + x_dot (paper Eq. 6)
+        v = np.array([params.omega, 1.0, 0.0, 0.0])
+        weights = weights + q[4] * np.outer(v, v)
+    p = solve_continuous_are(a, b, weights, np.array([[float(r)]]))
+    return tuple(float(k) for k in (b.T @ p / float(r)).ravel())
+
+
+def tuned_gain(params=IDENTIFIED):
+    """Return the tuned LQR gain (:data:`TUNED_Q`, :data:`TUNED_R`) for ``params``."""
+    return lqr_gain(params, TUNED_Q, TUNED_R)

@@ -1,0 +1,228 @@
+"""
+LQR for the linearised standing biped (paper Eq. 39) and its saturated law.
+
+State ``s = [x, x_dot, theta, theta_dot]``, input the hip torque ``tau``::
+
+    s_dot = A s + B tau,
+    A = [[0, 1, 0, 0], [omega^2, 0, 0, 0], [0, 0, 0, 1], [0, 0, 0, 0]],
+    B = [0, -1/(m z0), 0, 1/J]^T.
+
+:func:`design_lqr` minimises ``int (s^T Q s + r tau^2) dt`` (continuous
+algebraic Riccati equation) or, with ``dt``, the sum over ticks of the
+zero-order-hold discretisation (discrete Riccati equation), both via scipy.
+The law is ``tau = clip(-K s, -tau_max, tau_max)`` (:func:`lqr_torque`).
+
+"""
+
+import math
+
+from hip_reflex import _checks
+from hip_reflex.errors import InvalidParameter
+from hip_reflex.model.lipfm import as_state, LipfmParams
+import numpy as np
+from scipy.linalg import solve_continuous_are, solve_discrete_are
+from scipy.signal import cont2discrete
+
+__all__ = ['closed_loop_eigenvalues', 'design_lqr', 'lipfm_matrices', 'lqr_torque']
+
+
+def lipfm_matrices(params):
+    """
+    Return ``(A, B)`` of Eq. (39): shapes (4, 4) and (4, 1).
+
+    Parameters
+    ----------
+    params : LipfmParams
+        Model parameters.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``A`` and ``B``.
+
+    """
+    if not isinstance(params, LipfmParams):
+        raise InvalidParameter(f'params must be a LipfmParams, got {params!r}')
+    a_mat = np.zeros((4, 4))
+    a_mat[0, 1] = 1.0
+    a_mat[1, 0] = params.gravity / params.com_height  # omega^2
+    a_mat[2, 3] = 1.0
+    b_mat = np.array([[0.0], [-1.0 / (params.mass * params.com_height)], [0.0],
+                      [1.0 / params.inertia]])
+    return a_mat, b_mat
+
+
+def _weights(q, r):
+    q_arr = _checks.finite_array('q', q, InvalidParameter)
+    if q_arr.shape == (4,):
+        q_mat = np.diag(q_arr)
+    elif q_arr.shape == (4, 4):
+        q_mat = q_arr
+    else:
+        raise InvalidParameter(f'q must be 4 diagonal weights or a 4x4 matrix, got shape '
+                               f'{q_arr.shape}')
+    if not np.allclose(q_mat, q_mat.T, rtol=1e-12, atol=1e-12 * (1 + np.abs(q_mat).max())):
+        raise InvalidParameter(f'Q must be symmetric, got {q_mat.tolist()}')
+    q_mat = 0.5 * (q_mat + q_mat.T)
+    eig = np.linalg.eigvalsh(q_mat)
+    if eig.min() < -1e-12 * max(1.0, np.abs(eig).max()):
+        raise InvalidParameter(f'Q must be positive semidefinite, its smallest eigenvalue is '
+                               f'{eig.min():.6g} (Q = {q_mat.tolist()})')
+    r_arr = _checks.finite_array('r', r, InvalidParameter)
+    if r_arr.size != 1 or r_arr.ndim > 2:
+        raise InvalidParameter(f'r must be a scalar (one input), got shape {r_arr.shape}')
+    r_val = float(r_arr.reshape(-1)[0])
+    if not r_val > 0.0:
+        raise InvalidParameter(f'R must be positive definite (r > 0), got r={r_val!r}')
+    return q_mat, np.array([[r_val]])
+
+
+def design_lqr(params, q, r, dt=None):
+    """
+    Design the LQR gain ``K`` for the state ``[x, x_dot, theta, theta_dot]`` of Eq. (39).
+
+    Parameters
+    ----------
+    params : LipfmParams
+        Model parameters.
+    q : array_like
+        State weight: 4 diagonal entries or a symmetric positive semidefinite
+        4x4 matrix (units: 1/m^2, s^2/m^2, 1/rad^2, s^2/rad^2, times the
+        cost's unit).
+    r : float
+        Torque weight ``> 0`` [1/(N m)^2 in the cost's unit].
+    dt : float, optional
+        Control period [s].  ``None``: continuous-time design
+        (``scipy.linalg.solve_continuous_are``, ``K = R^-1 B^T P``).  Else the
+        zero-order-hold discretisation (``scipy.signal.cont2discrete``) and
+        ``scipy.linalg.solve_discrete_are``, ``K = (R + B^T P B)^-1 B^T P A``;
+        it tends to the continuous gain as ``dt -> 0`` (the discrete cost is
+        the continuous one divided by ``dt``, which leaves ``K`` unchanged).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``K`` of shape (4,): ``tau = -K @ s``.
+
+    Raises
+    ------
+    InvalidParameter
+        If Q is not symmetric positive semidefinite, R not positive, ``dt``
+        not a positive finite number, ``(A, B)`` not controllable, or no
+        stabilising solution exists (e.g. Q does not weight the pitch).
+
+    """
+    a_mat, b_mat = lipfm_matrices(params)
+    q_mat, r_mat = _weights(q, r)
+    ctrb = np.hstack([np.linalg.matrix_power(a_mat, k) @ b_mat for k in range(4)])
+    rank = np.linalg.matrix_rank(ctrb)
+    if rank < 4:
+        raise InvalidParameter(f'(A, B) is not controllable (rank {rank} < 4)')
+    try:
+        if dt is None:
+            p_mat = solve_continuous_are(a_mat, b_mat, q_mat, r_mat)
+            gain = np.linalg.solve(r_mat, b_mat.T @ p_mat)
+        else:
+            dt = _checks.real('dt', dt, InvalidParameter, positive=True)
+            ad, bd, _, _, _ = cont2discrete((a_mat, b_mat, np.eye(4), np.zeros((4, 1))), dt,
+                                            method='zoh')
+            p_mat = solve_discrete_are(ad, bd, q_mat, r_mat)
+            gain = np.linalg.solve(r_mat + bd.T @ p_mat @ bd, bd.T @ p_mat @ ad)
+    except (np.linalg.LinAlgError, ValueError) as err:
+        raise InvalidParameter(f'no stabilising LQR solution for Q={q_mat.tolist()}, '
+                               f'r={float(r_mat[0, 0])!r}: {err}') from None
+    gain = gain.reshape(4)
+    eig = closed_loop_eigenvalues(params, gain, dt)
+    stable = (np.abs(eig) < 1.0 - 1e-12).all() if dt is not None else (eig.real < 0.0).all()
+    if not np.isfinite(gain).all() or not stable:
+        raise InvalidParameter(
+            f'the LQR with Q={q_mat.tolist()} is not stabilising (closed-loop eigenvalues '
+            f'{np.round(eig, 6).tolist()}): Q must weight the pitch and the CoM (detectability)')
+    return gain
+
+
+def closed_loop_eigenvalues(params, gain, dt=None):
+    """
+    Return the eigenvalues of ``A - B K`` (continuous) or ``Ad - Bd K`` (ZOH at ``dt``).
+
+    Parameters
+    ----------
+    params : LipfmParams
+        Model parameters.
+    gain : array_like
+        ``K``, 4 entries.
+    dt : float, optional
+        Control period [s] for the discrete closed loop.
+
+    Returns
+    -------
+    numpy.ndarray
+        Four complex eigenvalues.
+
+    """
+    a_mat, b_mat = lipfm_matrices(params)
+    k = _checks.finite_array('gain', gain, InvalidParameter).reshape(1, -1)
+    if k.shape != (1, 4):
+        raise InvalidParameter(f'gain must have 4 entries, got shape {k.shape}')
+    if dt is not None:
+        dt = _checks.real('dt', dt, InvalidParameter, positive=True)
+        a_mat, b_mat, _, _, _ = cont2discrete((a_mat, b_mat, np.eye(4), np.zeros((4, 1))), dt,
+                                              method='zoh')
+    return np.linalg.eigvals(a_mat - b_mat @ k)
+
+
+def saturated_law(gain, x, x_dot, theta, theta_dot, tau_max):
+    """
+    Saturated LQR law ``tau = clip(-K s, -tau_max, tau_max)`` [N m] on plain floats.
+
+    The kernel of :func:`lqr_torque` without its input validation (numpy, tens
+    of microseconds), for control paths where ``K`` was validated once when it
+    was designed: the commander, the LQR node, the orbit tail (pass the state
+    minus its reference).  A non-finite result gives 0 N m.
+
+    Parameters
+    ----------
+    gain : sequence of 4 float
+        ``K`` for ``[x, x_dot, theta, theta_dot]``.
+    x, x_dot, theta, theta_dot : float
+        The state (or its deviation from a reference).
+    tau_max : float
+        Torque limit [N m], ``> 0``.
+
+    Returns
+    -------
+    float
+        The hip torque, ``|tau| <= tau_max``.
+
+    """
+    tau = -(gain[0] * x + gain[1] * x_dot + gain[2] * theta + gain[3] * theta_dot)
+    if not math.isfinite(tau):
+        return 0.0
+    return tau_max if tau > tau_max else (-tau_max if tau < -tau_max else tau)
+
+
+def lqr_torque(gain, state, tau_max):
+    """
+    Saturated LQR law ``tau = clip(-K s, -tau_max, tau_max)`` [N m].
+
+    Parameters
+    ----------
+    gain : array_like
+        ``K`` (4 entries), e.g. from :func:`design_lqr`.
+    state : LipfmState or sequence of 4 floats
+        ``[x, x_dot, theta, theta_dot]``.
+    tau_max : float
+        Torque limit [N m], ``> 0``.
+
+    Returns
+    -------
+    float
+        The hip torque.
+
+    """
+    k = _checks.finite_array('gain', gain, InvalidParameter).reshape(-1)
+    if k.shape != (4,):
+        raise InvalidParameter(f'gain must have 4 entries, got shape {k.shape}')
+    tau_max = _checks.real('tau_max', tau_max, InvalidParameter, positive=True)
+    s = as_state(state)
+    return float(saturated_law(k, s.x, s.x_dot, s.theta, s.theta_dot, tau_max))

@@ -1,0 +1,507 @@
+"""
+Run one demo episode through the ROS graph and record it into an MCAP bag.
+
+The graph is what a user runs: the ``sim_bridge`` executable in lockstep
+(it steps once the reflex's command for the last tick arrived) and the
+``reflex_node`` executable on simulated time, each a subprocess in its own
+process group (found through the ament index, so the installed entry points
+are used; without an install, ``python -c`` on the same entry functions).
+The driver here (one rclpy node on its own executor):
+
+1. records every topic of DESIGN.md 3.2 and every topic the reflex nodes
+   publish (:class:`hip_reflex.eval.bag_recorder.BagRecorder`, sim-time stamps);
+2. waits until the reflex is commanding, checks through the parameter
+   services that the controller variant is really what the node runs;
+3. lets the robot stand under the reflex for ``STAND`` seconds of simulated
+   time and pushes it while it runs, as a user does: the scenario's velocity
+   change as an impulse on ``/sim_bridge/impulse`` (its 5 mm CoM offset is
+   not a push and is left out).  A scenario with a trunk *pitch* (ATB: a
+   state, not a push) is set, as an extra, as the bridge's reset
+   perturbation (``initial_*``) with ``/sim_bridge/reset``: the robot is then
+   in the pushed state at once; ``GraphOptions.protocol = 'reset'`` does so
+   for every scenario;
+4. stops after ``duration`` of simulated time (or a fall), closes the bag,
+   stops the processes (SIGINT to the group, then SIGKILL).
+
+The :class:`~hip_reflex.eval.episode.Episode` is then read back from the bag, so
+the report shows exactly what the bag holds.  ``launch='inprocess'`` runs the
+bridge and reflex nodes in this process on the driver's executor instead
+(used by the tests).
+"""
+
+from dataclasses import dataclass
+import math
+import os
+from pathlib import Path
+import re
+import signal
+import subprocess
+import sys
+import time
+from typing import List, Optional, Tuple
+
+from hip_reflex.eval.bag import BagWriter
+from hip_reflex.eval.bag_recorder import BagRecorder
+from hip_reflex.eval.episode import Episode, PlanInfo
+from hip_reflex.eval.scenarios import Controller, Scenario, Variant
+from sim_bridge.config import FALL_COM_HEIGHT, FALL_PITCH_LIMIT
+
+#: DESIGN.md 3.2 topics with their types (the service /sim_bridge/reset is not a topic).
+GRAPH_TOPICS = (
+    ('/joint_states', 'sensor_msgs/msg/JointState'),
+    ('/imu/data', 'sensor_msgs/msg/Imu'),
+    ('/effort_controller/commands', 'std_msgs/msg/Float64MultiArray'),
+    ('/clock', 'rosgraph_msgs/msg/Clock'),
+    ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray'),
+    ('/push', 'geometry_msgs/msg/WrenchStamped'),
+    ('/sim_bridge/impulse', 'geometry_msgs/msg/TwistStamped'),
+    ('/sim_bridge/ground_truth', 'nav_msgs/msg/Odometry'),
+    ('/sim_bridge/foot', 'geometry_msgs/msg/PointStamped'),
+)
+#: Namespaces of the reflex nodes' own outputs (recorded as discovered).
+REFLEX_PREFIXES = ('/reflex_node/', '/disturbance_classifier/', '/primitive_generator/',
+                   '/lqr_fallback/')
+REFLEX_NODES = ('reflex_node', 'disturbance_classifier', 'primitive_generator',
+                'lqr_fallback')
+#: Ground truth beyond these means fallen: the simulated biped's own limits.
+FALL_PITCH = FALL_PITCH_LIMIT  # [rad]
+FALL_HEIGHT = FALL_COM_HEIGHT  # [m]
+#: Standing time under the reflex before the push [s of sim time] (the user's protocol).
+STAND = 3.0
+
+
+class GraphError(RuntimeError):
+    """The graph did not come up or did not run (the message says what was seen)."""
+
+
+class VariantNotApplicable(GraphError):
+    """The running reflex_node does not offer this controller variant."""
+
+
+@dataclass(frozen=True)
+class GraphOptions:
+    """
+    How to run the graph.
+
+    Attributes
+    ----------
+    duration : float
+        Simulated time after the push [s].
+    wall_limit : float
+        Longest wall-clock time of one episode [s].
+    launch : {'subprocess', 'inprocess'}
+        Installed executables as processes, or nodes in this process.
+    gui : bool
+        Open the PyBullet GUI in the bridge.
+    sensor_timeout : float
+        The reflex's (wall-clock) sensor timeout: generous on a loaded machine [s].
+    mode : {'lockstep', 'realtime'}
+        The simulator's mode (lockstep: deterministic, the default of the demo).
+    protocol : {'push', 'reset'}
+        ``'push'``: stand, then push while running (impulse); ``'reset'``: the
+        push as the reset perturbation (a cold start; the paper's ATB pitch
+        always is).
+
+    """
+
+    duration: float = 4.0
+    wall_limit: float = 60.0
+    launch: str = 'subprocess'
+    gui: bool = False
+    sensor_timeout: float = 0.5
+    mode: str = 'lockstep'
+    protocol: str = 'push'
+
+
+def _executable(name: str, module: str) -> List[str]:
+    """Command line of an installed executable, or ``python -c`` on its entry point."""
+    try:
+        from ament_index_python.packages import get_package_prefix, PackageNotFoundError
+        try:
+            path = Path(get_package_prefix('hip_reflex')) / 'lib' / 'hip_reflex' / name
+            if os.access(path, os.X_OK):
+                return [str(path)]
+        except (PackageNotFoundError, OSError):  # OSError: AMENT_PREFIX_PATH not set
+            pass
+    except ImportError:
+        pass
+    return [sys.executable, '-c', f'import sys; from {module} import main; sys.exit(main())']
+
+
+def reflex_params_file() -> Optional[Path]:
+    """Return the installed ``config/reflex.yaml`` (or the source tree's), if any."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        path = Path(get_package_share_directory('hip_reflex')) / 'config' / 'reflex.yaml'
+        if path.is_file():
+            return path
+    except (ImportError, LookupError, OSError, ValueError):
+        pass
+    path = Path(__file__).resolve().parent.parent / 'config' / 'reflex.yaml'
+    return path if path.is_file() else None
+
+
+def _ros_value(value) -> str:
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    return str(value)
+
+
+def _params_yaml(values: dict) -> str:
+    """Return a ROS params file setting ``values`` for ``/**`` and each reflex node."""
+    lines = []
+    for section in ('/**',) + REFLEX_NODES:
+        lines += [f"'{section}':" if section == '/**' else f'{section}:', '  ros__parameters:']
+        lines += [f'    {k}: {_yaml_value(v)}' for k, v in values.items()]
+    return '\n'.join(lines) + '\n'
+
+
+def _yaml_value(value) -> str:
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, str):
+        return f"'{value}'"
+    return str(value)
+
+
+class _Processes:
+    """Subprocesses in their own process groups, stopped by pid at the end."""
+
+    def __init__(self):
+        self.procs: List[Tuple[str, subprocess.Popen]] = []
+
+    def start(self, name: str, argv: List[str], log_dir: Path) -> subprocess.Popen:
+        log = open(log_dir / f'{name}.log', 'wb')
+        env = dict(os.environ)
+        # The source tree this module comes from, for the `python -c` fallback.
+        source = str(Path(__file__).resolve().parent.parent)
+        env['PYTHONPATH'] = os.pathsep.join(p for p in (env.get('PYTHONPATH', ''), source) if p)
+        proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT,
+                                start_new_session=True, env=env)
+        log.close()
+        self.procs.append((name, proc))
+        return proc
+
+    def stop(self, timeout: float = 5.0) -> None:
+        for _, proc in self.procs:
+            if proc.poll() is None:
+                try:
+                    os.killpg(proc.pid, signal.SIGINT)
+                except ProcessLookupError:
+                    pass
+        deadline = time.monotonic() + timeout
+        for _, proc in self.procs:
+            try:
+                proc.wait(max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                try:
+                    os.killpg(proc.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+                proc.wait(2.0)
+        self.procs.clear()
+
+
+class GraphEpisodeRunner:
+    """
+    Runs episodes; owns the driver node (rclpy must be initialised).
+
+    Parameters
+    ----------
+    options : GraphOptions
+    log_dir : Path
+        Where the subprocesses' logs go.
+
+    """
+
+    def __init__(self, options: GraphOptions, log_dir: Path):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.parameter import Parameter
+        if options.launch not in ('subprocess', 'inprocess'):
+            raise ValueError(f"launch must be 'subprocess' or 'inprocess', "
+                             f'got {options.launch!r}')
+        self.options = options
+        self.log_dir = Path(log_dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self._rclpy = rclpy
+        self.node = rclpy.create_node(
+            'push_demo', parameter_overrides=[Parameter('use_sim_time', value=True)])
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self._unavailable = {}  # controller key -> why no variant applies
+
+    def close(self) -> None:
+        """Destroy the driver node."""
+        self.executor.remove_node(self.node)
+        self.node.destroy_node()
+
+    # ------------------------------------------------------------------ helpers
+    def _spin_until(self, predicate, limit: float, procs: Optional[_Processes] = None) -> bool:
+        deadline = time.monotonic() + limit
+        while not predicate():
+            if time.monotonic() > deadline:
+                return False
+            if procs is not None:
+                for name, proc in procs.procs:
+                    if proc.poll() is not None:
+                        raise GraphError(f'{name} exited with code {proc.returncode} (log: '
+                                         f'{self.log_dir / (name + ".log")})')
+            self.executor.spin_once(timeout_sec=0.01)
+        return True
+
+    def _call(self, srv_type, name: str, request, limit: float = 10.0, procs=None):
+        client = self.node.create_client(srv_type, name)
+        try:
+            if not self._spin_until(client.service_is_ready, limit, procs):
+                raise GraphError(f'service {name} did not come up within {limit} s')
+            future = client.call_async(request)
+            if not self._spin_until(future.done, limit, procs):
+                raise GraphError(f'service {name} did not answer within {limit} s')
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def _parameters(self, node_name: str, names: List[str], procs) -> dict:
+        """Return ``{name: value or None (undeclared)}`` of a remote node."""
+        from rcl_interfaces.msg import ParameterType
+        from rcl_interfaces.srv import GetParameters
+        from rclpy.parameter import parameter_value_to_python
+        out = {}
+        for name in names:
+            # One name per request: rclpy answers no values at all if any is undeclared.
+            result = self._call(GetParameters, f'/{node_name}/get_parameters',
+                                GetParameters.Request(names=[name]), procs=procs)
+            value = result.values[0] if result.values else None
+            out[name] = None if value is None or value.type == ParameterType.PARAMETER_NOT_SET \
+                else parameter_value_to_python(value)
+        return out
+
+    def _check_variant(self, variant: Variant, procs) -> None:
+        names = list(variant.parameters) + list(variant.absent)
+        declared = {}
+        for node_name in REFLEX_NODES:
+            for name, value in self._parameters(node_name, names, procs).items():
+                if value is not None:
+                    declared.setdefault(name, value)
+        for name in variant.absent:
+            if name in declared:
+                raise VariantNotApplicable(f'reflex_node declares {name!r}')
+        for name, wanted in variant.parameters.items():
+            if name not in declared:
+                raise VariantNotApplicable(f'reflex_node has no parameter {name!r}')
+            if declared[name] != wanted:
+                raise VariantNotApplicable(f'{name} is {declared[name]!r}, not {wanted!r}')
+
+    def _push(self, scenario: Scenario, procs, latest, publisher) -> float:
+        """Push the running robot; return the sim time of the push [s]."""
+        push = scenario.push
+        if self.options.protocol == 'push' and push.pitch == 0.0:
+            from geometry_msgs.msg import TwistStamped
+            if not self._spin_until(lambda: publisher.get_subscription_count() >= 1, 10.0,
+                                    procs):
+                raise GraphError('sim_bridge does not subscribe /sim_bridge/impulse')
+            msg = TwistStamped()
+            msg.twist.linear.x = float(push.dx_dot)
+            msg.twist.angular.y = float(push.dtheta_dot)
+            before = latest['truth']
+            publisher.publish(msg)
+            # The first state after the impulse is the pushed one (1 ms resolution).
+            self._spin_until(lambda: latest['truth'] > before, 10.0, procs)
+            return before
+        self._set_push(scenario, procs)
+        from std_srvs.srv import Trigger
+        result = self._call(Trigger, '/sim_bridge/reset', Trigger.Request(), procs=procs)
+        if not result.success:
+            raise GraphError(f'/sim_bridge/reset failed: {result.message}')
+        match = re.search(r'at t = ([0-9.]+) s', result.message)
+        if match is None:
+            raise GraphError(f'cannot read the reset time from {result.message!r}')
+        return float(match.group(1))
+
+    def _set_push(self, scenario: Scenario, procs) -> None:
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+        push = scenario.push
+        values = {'initial_x': push.dx, 'initial_x_dot': push.dx_dot,
+                  'initial_theta': push.pitch, 'initial_theta_dot': push.dtheta_dot}
+        request = SetParameters.Request(
+            parameters=[Parameter(k, value=float(v)).to_parameter_msg()
+                        for k, v in values.items()])
+        result = self._call(SetParameters, '/sim_bridge/set_parameters', request, procs=procs)
+        refused = [r.reason for r in result.results if not r.successful]
+        if refused:
+            raise GraphError(f'sim_bridge refused the push {values}: {refused}')
+
+    # ------------------------------------------------------------------ start
+    def _start(self, variant: Variant, procs: _Processes, inprocess: list) -> None:
+        opts = self.options
+        # A lockstep timeout far above the reflex's tick on a loaded machine: the
+        # bridge waits for the command instead of stepping without it (deterministic).
+        # /clock every step: the recorder times the commands (no stamp) by their receive
+        # time on the simulated clock, which must not be coarser than a tick.
+        bridge_params = {'mode': opts.mode, 'lockstep_timeout': 1.0, 'gui': opts.gui,
+                         'clock_period_steps': 1}
+        reflex_params = {'use_sim_time': True, 'sensor_timeout': opts.sensor_timeout}
+        reflex_params.update(variant.parameters)
+        params_file = reflex_params_file()
+        if opts.launch == 'inprocess':
+            from hip_reflex.nodes.reflex_node import ReflexNode
+            from rclpy.parameter import Parameter
+            from sim_bridge.node import SimBridgeNode
+            bridge = SimBridgeNode(parameter_overrides=[
+                Parameter(k, value=v) for k, v in bridge_params.items()])
+            inprocess.append(bridge)
+            try:
+                reflex = ReflexNode(parameter_overrides=[
+                    Parameter(k, value=v) for k, v in reflex_params.items()])
+            except Exception as exc:  # noqa: BLE001 - a refused parameter: not this variant
+                raise VariantNotApplicable(f'reflex_node refused {variant.parameters}: '
+                                           f'{exc}') from exc
+            for node in reflex.nodes():
+                inprocess.append(node)
+            for node in inprocess:
+                self.executor.add_node(node)
+            return
+        args = ['--ros-args']
+        for k, v in bridge_params.items():
+            args += ['-p', f'{k}:={_ros_value(v)}']
+        procs.start('sim_bridge', _executable('sim_bridge', 'sim_bridge.node') + args,
+                    self.log_dir)
+        args = ['--ros-args']
+        if params_file is not None:
+            args += ['--params-file', str(params_file)]
+        # A second params file, for every node by name: a node-named section of the
+        # first file would win over a plain `-p` (which is `/**`).
+        overrides = self.log_dir / 'reflex_overrides.yaml'
+        overrides.write_text(_params_yaml(reflex_params))
+        args += ['--params-file', str(overrides)]
+        procs.start('reflex_node',
+                    _executable('reflex_node', 'hip_reflex.nodes.reflex_node') + args,
+                    self.log_dir)
+
+    # ------------------------------------------------------------------ episode
+    def run(self, scenario: Scenario, controller: Controller, bag_path: Path,
+            omega: float) -> Episode:
+        """
+        Run one episode, trying the controller's variants in order.
+
+        Returns
+        -------
+        Episode
+            Read back from the bag; empty with a note if no variant applies.
+
+        """
+        reasons = self._unavailable.get(controller.key)
+        if reasons is None:
+            reasons = []
+            for variant in controller.variants:
+                try:
+                    return self._run_variant(scenario, controller, variant, bag_path, omega)
+                except VariantNotApplicable as exc:
+                    reasons.append(str(exc))
+            self._unavailable[controller.key] = reasons  # the same node for every scenario
+        if bag_path.exists():
+            bag_path.unlink()
+        episode = Episode(scenario.key, controller.key, scenario.push, omega)
+        episode.note = 'skipped: this reflex_node does not offer it (' + '; '.join(reasons) + ')'
+        return episode
+
+    def _run_variant(self, scenario, controller, variant, bag_path: Path, omega: float):
+        opts = self.options
+        started = time.monotonic()
+        procs, inprocess = _Processes(), []
+        if bag_path.exists():
+            bag_path.unlink()
+        writer = BagWriter(bag_path)
+        recorder = None
+        reset_stamp = math.nan
+        try:
+            self._start(variant, procs, inprocess)
+            recorder = BagRecorder(self.node, writer)
+            latest = {'truth': -math.inf, 'commands': 0, 'pitch': 0.0, 'z': 1.0}
+            from nav_msgs.msg import Odometry
+            from rclpy.qos import QoSProfile, ReliabilityPolicy
+            from std_msgs.msg import Float64MultiArray
+
+            def on_truth(msg):
+                stamp = msg.header.stamp
+                latest['truth'] = stamp.sec + 1e-9 * stamp.nanosec
+                q = msg.pose.pose.orientation
+                latest['pitch'] = 2.0 * math.atan2(q.y, q.w)
+                latest['z'] = msg.pose.pose.position.z
+
+            def on_command(_msg):
+                latest['commands'] += 1
+
+            qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+            watch = [self.node.create_subscription(Odometry, '/sim_bridge/ground_truth',
+                                                   on_truth, qos),
+                     self.node.create_subscription(Float64MultiArray,
+                                                   '/effort_controller/commands',
+                                                   on_command, qos)]
+            limit = opts.wall_limit
+            try:
+                ready = self._spin_until(lambda: latest['commands'] > 50, limit / 2, procs)
+            except GraphError as exc:
+                if 'reflex_node exited with code 2' in str(exc):
+                    raise VariantNotApplicable(f'reflex_node refused {dict(variant.parameters)}'
+                                               ) from exc
+                raise
+            if not ready:
+                raise GraphError(f'the reflex did not command within {limit / 2:.0f} s '
+                                 f'(commands seen: {latest["commands"]}; logs in '
+                                 f'{self.log_dir})')
+            self._check_variant(variant, procs)
+            for topic, type_name in GRAPH_TOPICS:
+                recorder.add(topic, type_name)
+            recorder.add_discovered(REFLEX_PREFIXES)
+            if not self._spin_until(lambda: math.isfinite(latest['truth']), 10.0, procs):
+                raise GraphError('no ground truth from sim_bridge within 10 s')
+            # The impulse publisher is made before the stand, so that discovery is complete
+            # (a message sent right after the first match can be lost).
+            from geometry_msgs.msg import TwistStamped
+            impulse = self.node.create_publisher(TwistStamped, '/sim_bridge/impulse', qos)
+            watch.append(impulse)
+            stand_until = latest['truth'] + STAND
+            self._spin_until(lambda: latest['truth'] >= stand_until,
+                             max(5.0, limit - (time.monotonic() - started)), procs)
+            reset_stamp = self._push(scenario, procs, latest, impulse)
+            recorder.add_discovered(REFLEX_PREFIXES)  # outputs created on the first push
+            fall = {'at': None}
+
+            def finished():
+                now = latest['truth']
+                if abs(latest['pitch']) > FALL_PITCH or latest['z'] < FALL_HEIGHT:
+                    fall['at'] = fall['at'] if fall['at'] is not None else now
+                    return now - fall['at'] > 0.2
+                return now >= reset_stamp + opts.duration
+
+            self._spin_until(finished, max(5.0, limit - (time.monotonic() - started)), procs)
+            self._spin_until(lambda: False, 0.1)  # drain what is in flight
+            for entity in watch:
+                if hasattr(entity, 'publish'):
+                    self.node.destroy_publisher(entity)
+                else:
+                    self.node.destroy_subscription(entity)
+        finally:
+            if recorder is not None:
+                recorder.close()
+            else:
+                writer.close()
+            procs.stop()
+            for node in inprocess:
+                self.executor.remove_node(node)
+                node.destroy_node()
+        from hip_reflex.eval.episode_from_bag import episode_from_bag
+        episode = episode_from_bag(bag_path, scenario, controller.key, reset_stamp, omega)
+        episode.wall_time = time.monotonic() - started
+        episode.files['bag'] = str(bag_path)
+        if variant is not controller.variants[0]:
+            episode.note = f'run as {dict(variant.parameters)}'
+        return episode
+
+
+__all__ = ['GraphEpisodeRunner', 'GraphOptions', 'GraphError', 'PlanInfo', 'GRAPH_TOPICS']

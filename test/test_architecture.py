@@ -1,0 +1,105 @@
+"""
+The layout's rules: layers, no import cycles, no heavy imports on the robot's path.
+
+The layers of ``hip_reflex`` (docs/architecture.md), lowest first: ``model``,
+``estimation``, ``planning``, ``control``, ``nodes``; ``eval`` is tooling on
+top.  A module may import its own layer and the layers below it, never one
+above; nothing but ``eval`` imports ``eval``.  These rules are read from the
+source (``ast``), so they hold for the files in the repository.
+"""
+
+import ast
+from pathlib import Path
+import subprocess
+import sys
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+#: Layers, lowest first; the top-level modules (errors, _checks, __init__) are shared.
+LAYERS = ('model', 'estimation', 'planning', 'control', 'nodes', 'eval')
+
+
+def _module_name(path: Path) -> str:
+    parts = path.relative_to(REPO).with_suffix('').parts
+    return '.'.join(parts[:-1] if parts[-1] == '__init__' else parts)
+
+
+def _imports(path: Path):
+    """Yield the modules (package-internal, absolute) that ``path`` imports."""
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            yield node.module
+            for alias in node.names:
+                yield f'{node.module}.{alias.name}'
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                yield alias.name
+
+
+def _graph(package: str):
+    """Return {module: set of modules of the package it imports} for ``package``."""
+    paths = sorted((REPO / package).rglob('*.py'))
+    modules = {_module_name(p): p for p in paths}
+    graph = {}
+    for name, path in modules.items():
+        graph[name] = {m for m in _imports(path) if m in modules and m != name}
+    return graph
+
+
+def _layer(module: str):
+    parts = module.split('.')
+    return parts[1] if len(parts) > 2 and parts[1] in LAYERS else None
+
+
+def test_every_module_is_in_a_layer_or_shared():
+    shared = {'hip_reflex', 'hip_reflex.errors', 'hip_reflex._checks'}
+    loose = [m for m in _graph('hip_reflex') if _layer(m) is None and m not in shared
+             and m.split('.')[-1] not in LAYERS]
+    assert loose == [], f'modules outside the layers: {loose}'
+
+
+def test_no_module_imports_a_layer_above_its_own():
+    offences = []
+    for module, deps in _graph('hip_reflex').items():
+        own = _layer(module)
+        if own is None:
+            continue
+        for dep in deps:
+            other = _layer(dep)
+            if other is not None and LAYERS.index(other) > LAYERS.index(own):
+                offences.append(f'{module} imports {dep}')
+    assert offences == []
+
+
+@pytest.mark.parametrize('package', ['hip_reflex', 'sim_bridge'])
+def test_no_import_cycles(package):
+    graph = _graph(package)
+    # Cycles between modules; a package's __init__ importing its own modules is not one.
+    graph = {m: {d for d in deps if not m.startswith(d + '.') and not d.startswith(m + '.')}
+             for m, deps in graph.items()}
+    state, cycles = {}, []
+
+    def visit(node, stack):
+        state[node] = 'open'
+        for dep in sorted(graph.get(node, ())):
+            if state.get(dep) == 'open':
+                cycles.append(stack[stack.index(dep):] + [dep])
+            elif dep not in state:
+                visit(dep, stack + [dep])
+        state[node] = 'done'
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node, [node])
+    assert cycles == [], f'import cycles: {cycles}'
+
+
+def test_the_reflex_entry_point_loads_no_simulator_plotting_or_bag_library():
+    code = ('import sys; import hip_reflex.nodes.reflex_node; '
+            "print(sorted(m for m in ('pybullet', 'matplotlib', 'mcap', 'hip_reflex.eval') "
+            'if m in sys.modules))')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=120, cwd='/')
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == '[]', f'reflex_node pulled in {out.stdout.strip()}'
