@@ -26,9 +26,11 @@ import tempfile
 import time
 from typing import List, Optional
 
+from hip_reflex.eval.recovery import settled_since
 from hip_reflex.nodes.layouts import DISTURBANCE_LABELS
 from hip_reflex.nodes.reflex_node import ReflexNode
 from nav_msgs.msg import Odometry
+import numpy as np
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
@@ -55,9 +57,6 @@ SCENARIOS = {
 }
 #: The Table 1 case and primitive kind code each scenario must be classified as.
 EXPECTED_CLASS = {'STB': (2, 1), 'ATB': (1, 2), 'UTB': (1, 3), 'small': (2, 1)}
-#: DESIGN.md 6: recovered once |S| < 0.01 m/s, |theta| < 0.01 rad, |theta_dot| < 0.05 rad/s
-#: from then on (ground truth).
-RECOVERED = (0.01, 0.01, 0.05)
 
 
 @dataclass
@@ -109,22 +108,16 @@ FALL_PITCH = FALL_PITCH_LIMIT
 
 
 def evaluate(episode: Episode, omega: float, fall_pitch: float = FALL_PITCH) -> None:
-    """Fill ``fell`` and ``recovery_time`` from the ground truth (DESIGN.md 6)."""
-    s_tol, theta_tol, rate_tol = RECOVERED
-    last_bad = None
-    for t, x, x_dot, theta, rate, z in episode.truth:
-        if abs(theta) > fall_pitch or z < FALL_COM_HEIGHT:
-            episode.fell = True
-        if not (abs(omega * x + x_dot) < s_tol and abs(theta) < theta_tol
-                and abs(rate) < rate_tol):
-            last_bad = t
-    if episode.fell or not episode.truth:
+    """Fill ``fell`` and ``recovery_time`` from the ground truth (the project's recovery test)."""
+    if not episode.truth:
         return
-    end = episode.truth[-1][0]
-    if last_bad is None:
-        episode.recovery_time = 0.0
-    elif last_bad < end - 0.2:  # settled for the last 0.2 s at least
-        episode.recovery_time = last_bad - episode.reset_stamp
+    t, x, x_dot, theta, rate, z = np.asarray(episode.truth, dtype=float).T
+    episode.fell = bool(np.any((np.abs(theta) > fall_pitch) | (z < FALL_COM_HEIGHT)))
+    if episode.fell:
+        return
+    since = settled_since(t, omega * x + x_dot, theta, rate)
+    if since is not None:
+        episode.recovery_time = since - episode.reset_stamp
 
 
 def bridge_command(*ros_args):

@@ -22,8 +22,9 @@ from test_e2e_harness import run_episode, TABLE_HEADER
 
 pytestmark = [pytest.mark.ros, pytest.mark.sim]
 #: Simulated seconds after the push: the LQR alone settles on the UTB push after
-#: 2.61 s and must then stay settled for 0.2 s (test_e2e_harness.evaluate).
-DURATION = {'STB': 3.0, 'ATB': 3.0, 'UTB': 3.5}
+#: 2.61 s, the open-loop primitive on the ATB push after 2.39 s, and each must then
+#: stay settled for 0.5 s (hip_reflex.eval.recovery).
+DURATION = {'STB': 3.0, 'ATB': 3.5, 'UTB': 3.5}
 CHECKS = {'closed_loop': check_closed_loop, 'open_loop': check_reflex, 'lqr': check_lqr_alone}
 
 

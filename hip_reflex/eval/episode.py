@@ -1,5 +1,5 @@
 """
-One recorded push-recovery episode and its measures (DESIGN.md 6), ROS-free.
+One recorded push-recovery episode and its measures, ROS-free.
 
 An :class:`Episode` holds the ground-truth trajectory after the push (time
 from the push, CoM position relative to the foot, CoM velocity, trunk pitch
@@ -8,10 +8,9 @@ and rate, CoM height), the total hip torque on the trunk that was commanded
 disturbance and the planned primitive.  :func:`measure` turns it into the
 numbers of the report:
 
-- recovered: from some time on, for the rest of the episode,
-  ``|S| < 0.01 m/s``, ``|theta| < 0.01 rad``, ``|theta_dot| < 0.05 rad/s``
-  (``S = omega x + x_dot``) and the robot did not fall; the recovery time is
-  from the push to that moment;
+- recovered: the recovery test of :mod:`hip_reflex.eval.recovery` holds
+  and the robot did not fall; the recovery time is from the push to the
+  moment the test holds from;
 - peak ``|tau|``, peak ``|theta|``, final ``S``, ``theta``, ``theta_dot``.
 """
 
@@ -19,14 +18,12 @@ from dataclasses import dataclass, field
 import math
 from typing import Dict, Optional, Tuple
 
+from hip_reflex.eval.recovery import HOLD, RECOVERY, settled_since
 import numpy as np
 
-#: DESIGN.md 6: recovered when |S| < 0.01 m/s, |theta| < 0.01 rad, |theta_dot| < 0.05 rad/s.
-RECOVERED_S = 0.01  # [m/s]
-RECOVERED_THETA = 0.01  # [rad]
-RECOVERED_THETA_DOT = 0.05  # [rad/s]
-#: The recovered test must hold at least this long before the end of the episode [s].
-MIN_SETTLED = 0.2
+#: The recovery test's bounds and hold (one test: :mod:`hip_reflex.eval.recovery`).
+RECOVERED_S, RECOVERED_THETA, RECOVERED_THETA_DOT = RECOVERY  # [m/s], [rad], [rad/s]
+MIN_SETTLED = HOLD  # [s]
 
 
 class EpisodeError(ValueError):
@@ -241,25 +238,15 @@ class Measures:
 
 def recovery_time(episode: Episode) -> float:
     """
-    Return the time from the push after which the DESIGN.md 6 test holds to the end.
+    Return the time from the push from which the recovery test holds to the end.
 
-    nan if the robot fell, there is no data, or the test does not hold for at
-    least :data:`MIN_SETTLED` before the end.
+    nan if the robot fell, there is no data, or the test has not held for
+    :data:`~hip_reflex.eval.recovery.HOLD` at the end.
     """
-    if episode.fell or episode.t.size == 0:
+    if episode.fell:
         return math.nan
-    ok = ((np.abs(episode.s) < RECOVERED_S) & (np.abs(episode.theta) < RECOVERED_THETA)
-          & (np.abs(episode.theta_dot) < RECOVERED_THETA_DOT))
-    bad = np.nonzero(~ok)[0]
-    if bad.size == 0:
-        return float(episode.t[0])
-    last_bad = int(bad[-1])
-    if last_bad == ok.size - 1:
-        return math.nan
-    since = float(episode.t[last_bad + 1])
-    if episode.t[-1] - since < MIN_SETTLED:
-        return math.nan
-    return since
+    since = settled_since(episode.t, episode.s, episode.theta, episode.theta_dot)
+    return math.nan if since is None else since
 
 
 def measure(episode: Episode) -> Measures:

@@ -23,14 +23,12 @@ from hip_reflex.control.control_defaults import IDENTIFIED, tuned_gain, TUNED_Q,
 from hip_reflex.estimation.adaptation import AdaptationConfig
 from hip_reflex.estimation.detector import DetectorConfig, PushDetector
 from hip_reflex.estimation.estimator import Estimator, ImuSample, JointSample
+from hip_reflex.eval.recovery import HOLD, RECOVERY, settled_since
 from hip_reflex.model.robot_model import RobotModel
 import numpy as np
 
 __all__ = ['EpisodeResult', 'PAPER_SCENARIOS', 'RECOVERY', 'Scenario', 'SensorNoise',
            'controller_config', 'recovery_time', 'run_episode']
-
-#: Recovery test of DESIGN.md 6: ``|S|`` [m/s], ``|theta|`` [rad], ``|theta_dot|`` [rad/s].
-RECOVERY = (0.01, 0.01, 0.05)
 
 
 @dataclass(frozen=True)
@@ -103,9 +101,11 @@ class EpisodeResult:
         return self.recovery_time is not None
 
 
-def recovery_time(time, truth, omega, *, hold=0.5, thresholds=RECOVERY):
+def recovery_time(time, truth, omega, *, hold=HOLD, thresholds=RECOVERY):
     """
-    First time from which the recovery test holds until the end (DESIGN.md 6).
+    Return the first time from which the recovery test holds until the end.
+
+    The test of :mod:`hip_reflex.eval.recovery` on ``S = omega x + x_dot``.
 
     Parameters
     ----------
@@ -126,20 +126,9 @@ def recovery_time(time, truth, omega, *, hold=0.5, thresholds=RECOVERY):
     float or None
 
     """
-    time = np.asarray(time, dtype=float)
-    truth = np.asarray(truth, dtype=float)
-    if time.size == 0:
-        return None
-    s = omega * truth[:, 0] + truth[:, 1]
-    ok = ((np.abs(s) < thresholds[0]) & (np.abs(truth[:, 2]) < thresholds[1])
-          & (np.abs(truth[:, 3]) < thresholds[2]))
-    if not ok[-1]:
-        return None
-    bad = np.nonzero(~ok)[0]
-    first = 0 if bad.size == 0 else bad[-1] + 1
-    if time[-1] - time[first] < hold:
-        return None
-    return float(time[first])
+    truth = np.asarray(truth, dtype=float).reshape(-1, 4)
+    return settled_since(time, omega * truth[:, 0] + truth[:, 1], truth[:, 2], truth[:, 3],
+                         hold=hold, thresholds=thresholds)
 
 
 def controller_config(controller='closed_loop', params=IDENTIFIED, **changes):
@@ -283,8 +272,8 @@ def run_episode(config: CommanderConfig, scenario: Scenario, *, duration=3.0, se
             obs = plant.step(cmd.efforts)
         time, truth, tau = time[:k_used], truth[:k_used], tau[:k_used]
         estimate = estimate[:k_used]
-        hold = 0.5 if stop_on_recovery is None else min(0.5, stop_on_recovery)
-        rec = None if fallen else recovery_time(time, truth, omega, hold=hold - 1e-9)
+        hold = HOLD if stop_on_recovery is None else min(HOLD, stop_on_recovery)
+        rec = None if fallen else recovery_time(time, truth, omega, hold=hold)
         return EpisodeResult(time=time, truth=truth, estimate=estimate, tau=tau, modes=modes,
                              events=events, fallen=fallen, recovery_time=rec,
                              peak_pitch=float(np.max(np.abs(truth[:, 2]))),
