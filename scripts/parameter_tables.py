@@ -1,19 +1,19 @@
 """
-Write the README's parameter tables from the parameter declarations.
+Write the parameter tables of docs/interfaces.md from the parameter declarations.
 
 The nodes declare their parameters as data (``hip_reflex.nodes`` specs and
 ``sim_bridge.bridge_config``); this script renders them as markdown between
 the ``<!-- parameters:begin -->`` / ``<!-- parameters:end -->`` markers of
-README.md, so the README cannot drift from the code (``test/test_readme.py``
-fails when it does). Run ``python scripts/readme_tables.py`` after changing a
-parameter.
+docs/interfaces.md, so the page cannot drift from the code
+(``test/test_readme.py`` fails when it does). Run
+``python scripts/parameter_tables.py`` after changing a parameter.
 """
 
 import argparse
 from pathlib import Path
 import sys
 
-README = Path(__file__).resolve().parents[1] / 'README.md'
+PAGE = Path(__file__).resolve().parents[1] / 'docs' / 'interfaces.md'
 BEGIN, END = '<!-- parameters:begin -->', '<!-- parameters:end -->'
 
 
@@ -73,21 +73,21 @@ def render():
 
 
 def updated(text):
-    """Return README text with the tables between the markers replaced."""
+    """Return the page text with the tables between the markers replaced."""
     start, end = text.index(BEGIN), text.index(END) + len(END)
     return text[:start] + render() + text[end:]
 
 
 def main(argv=None):
-    """Rewrite README.md (or check it with --check)."""
+    """Rewrite docs/interfaces.md (or check it with --check)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument('--check', action='store_true', help='exit 1 if README is stale')
+    parser.add_argument('--check', action='store_true', help='exit 1 if the page is stale')
     args = parser.parse_args(argv)
-    text = README.read_text()
+    text = PAGE.read_text()
     new = updated(text)
     if args.check:
         return 0 if new == text else 1
-    README.write_text(new)
+    PAGE.write_text(new)
     return 0
 
 
