@@ -53,7 +53,7 @@ def model_recoverable(state):
     except UnrecoverableDisturbance:
         return False
     except ValueError:
-        # hip_reflex.planning.solver._stb_duration raises a math domain error for
+        # hip_reflex.planning.closed_form._stb_duration raises a math domain error for
         # |S0| just below Phi (Newton overshoots w = 1); T would be unbounded
         # there anyway (reported to the solver's owner).
         return False

@@ -2,7 +2,8 @@
 The bang-bang-bang hip-torque primitive: solved and limited.
 
 ``primitives`` (the primitive and its torque profile), ``solver`` (STB, ATB,
-UTB: duration T and switching fractions a, b, paper section 4), ``batch``
+UTB: duration T and switching fractions a, b, paper section 4; built on
+``closed_form``, ``utb``, ``universal`` and ``solver_bounds``), ``batch``
 (the vectorised solve for maps and sweeps), ``limits`` (pitch and friction
 peaks along a primitive) and ``remainder`` (what is left of a running
 primitive, solved directly).  Depends on :mod:`hip_reflex.model`.
