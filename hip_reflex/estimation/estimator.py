@@ -27,126 +27,21 @@ sample of each stream:
 
 Every sample is validated; a rejected sample is counted under one reason of
 :data:`REJECT_REASONS` and never changes the estimate.  The update calls do
-not raise on bad data (only on a wrong argument type).
+not raise on bad data (only on a wrong argument type).  The samples and the
+estimate are in :mod:`hip_reflex.estimation.samples`, the reasons and the
+value checks in :mod:`hip_reflex.estimation.sample_checks` (both importable
+from here too).
 """
 
-import array
 from dataclasses import dataclass
 import math
-from typing import Dict, Optional, Sequence
+from typing import Dict, Optional
 
+from hip_reflex.estimation.sample_checks import (_all_finite, _floats, _Reject, _stamp,
+                                                 REJECT_REASONS)
+from hip_reflex.estimation.samples import EstimatedState, ImuSample, JointSample
 from hip_reflex.model.leg_kinematics import com_state
 from hip_reflex.model.robot_model import RobotModel
-
-#: Why a sample was rejected (keys of :meth:`Estimator.rejection_counts`).
-REJECT_REASONS = (
-    'malformed',        # a field of the wrong type (not numbers / not names)
-    'non_finite',       # NaN or inf in a used value or the stamp (or in the result)
-    'missing_joint',    # a joint of the model is not in the message
-    'duplicate_joint',  # a joint of the model appears more than once
-    'length_mismatch',  # position/velocity/effort length differs from names, or
-                        # an IMU vector of the wrong length
-    'bad_quaternion',   # zero, or |q| off 1 by more than the tolerance
-    'out_of_range',     # a finite but implausible value (beyond the configured maxima)
-    'stale_stamp',      # older than the last accepted sample of the same stream
-    'future_stamp',     # later than ``now`` + tolerance (only when ``now`` is given)
-)
-
-
-@dataclass(frozen=True)
-class JointSample:
-    """
-    One ``sensor_msgs/JointState`` as plain data.
-
-    Attributes
-    ----------
-    stamp : float
-        Header stamp [s].
-    names : sequence of str
-        Joint names; any order, extra joints allowed.
-    position : sequence of float
-        Joint angles [rad], one per name.
-    velocity : sequence of float
-        Joint rates [rad/s], one per name (required).
-    effort : sequence of float
-        Efforts [N m]; empty or one per name (not used).
-
-    """
-
-    stamp: float
-    names: Sequence[str]
-    position: Sequence[float]
-    velocity: Sequence[float]
-    effort: Sequence[float] = ()
-
-
-@dataclass(frozen=True)
-class ImuSample:
-    """
-    One ``sensor_msgs/Imu`` as plain data (IMU frame = trunk frame).
-
-    Attributes
-    ----------
-    stamp : float
-        Header stamp [s].
-    orientation_xyzw : sequence of 4 float
-        Trunk-to-world quaternion (x, y, z, w).
-    angular_velocity : sequence of 3 float
-        Angular velocity in the trunk frame [rad/s].
-    linear_acceleration : sequence of 3 float
-        Specific force in the trunk frame [m/s^2] (checked, not used).
-
-    """
-
-    stamp: float
-    orientation_xyzw: Sequence[float]
-    angular_velocity: Sequence[float]
-    linear_acceleration: Sequence[float] = (0.0, 0.0, 0.0)
-
-
-@dataclass(frozen=True)
-class EstimatedState:
-    """
-    The estimated LIPFM state and what the height hold needs.
-
-    Attributes
-    ----------
-    stamp : float
-        Latest of the two input stamps [s].
-    x, x_dot : float
-        Whole-robot CoM x minus foot-centre x [m] and its rate [m/s].
-    theta, theta_dot : float
-        Trunk pitch [rad] and rate [rad/s].
-    z, z_dot : float
-        Whole-robot CoM height above the ground [m] and its rate [m/s].
-    q_hip, q_knee : float
-        Hip and knee angles averaged over the legs [rad].
-    joint_stamp, imu_stamp : float
-        Stamps of the joint and IMU samples used [s].
-
-    """
-
-    stamp: float
-    x: float
-    x_dot: float
-    theta: float
-    theta_dot: float
-    z: float
-    z_dot: float
-    q_hip: float = 0.0
-    q_knee: float = 0.0
-    joint_stamp: float = 0.0
-    imu_stamp: float = 0.0
-
-    @property
-    def oldest_stamp(self) -> float:
-        """Stamp of the older of the two input streams [s] (for staleness)."""
-        return self.joint_stamp if self.joint_stamp < self.imu_stamp else self.imu_stamp
-
-    def lipfm_state(self):
-        """Return ``hip_reflex.model.lipfm.LipfmState(x, x_dot, theta, theta_dot)``."""
-        from hip_reflex.model.lipfm import LipfmState
-        return LipfmState(self.x, self.x_dot, self.theta, self.theta_dot)
 
 
 @dataclass(frozen=True)
@@ -190,65 +85,6 @@ class EstimatorConfig:
                                 or not math.isfinite(tol) or tol < 0.0):
             raise ValueError(
                 f'EstimatorConfig.future_tolerance must be None or finite >= 0, got {tol!r}')
-
-
-class _Reject(Exception):
-    """Internal: a sample is rejected for ``reason``."""
-
-    def __init__(self, reason):
-        super().__init__(reason)
-        self.reason = reason
-
-
-def _floats(values, count=None):
-    """Return ``values`` as a tuple of floats or raise _Reject."""
-    kind = type(values)
-    # Fast paths, exact for what the nodes pass (a message's float64[] is an
-    # array('d'); conversions build tuples of floats): no per-item checks needed.
-    if kind is array.array and values.typecode == 'd':
-        out = tuple(values)
-    elif kind is tuple and set(map(type, values)) <= _FLOAT_TYPE:
-        out = values
-    else:
-        out = _floats_checked(values)
-    if count is not None and len(out) != count:
-        raise _Reject('length_mismatch')
-    return out
-
-
-_FLOAT_TYPE = {float}
-
-
-def _floats_checked(values):
-    """Return any sequence of real numbers as a tuple of floats or raise _Reject."""
-    if isinstance(values, (str, bytes)):
-        raise _Reject('malformed')
-    try:
-        items = list(values)
-        out = tuple(float(v) for v in items)
-    except (TypeError, ValueError, OverflowError):
-        raise _Reject('malformed') from None
-    for v in items:
-        if isinstance(v, (str, bytes, bool)):
-            raise _Reject('malformed')  # float('1.0') and float(True) would pass
-    return out
-
-
-def _all_finite(values):
-    """Return whether every value is finite (the slow check behind a non-finite sum)."""
-    return all(map(math.isfinite, values))
-
-
-def _stamp(value):
-    if isinstance(value, bool):
-        raise _Reject('malformed')
-    try:
-        stamp = float(value)
-    except (TypeError, ValueError, OverflowError):
-        raise _Reject('malformed') from None
-    if not math.isfinite(stamp):
-        raise _Reject('non_finite')
-    return stamp
 
 
 class Estimator:
