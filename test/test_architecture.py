@@ -10,6 +10,7 @@ source (``ast``), so they hold for the files in the repository.
 
 import ast
 from pathlib import Path
+import re
 import subprocess
 import sys
 
@@ -103,3 +104,18 @@ def test_the_reflex_entry_point_loads_no_simulator_plotting_or_bag_library():
                          timeout=120, cwd='/')
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == '[]', f'reflex_node pulled in {out.stdout.strip()}'
+
+
+def test_the_architecture_page_lists_exactly_the_modules():
+    """docs/architecture.md's module map names every module of its folder, and no other."""
+    text = (REPO / 'docs' / 'architecture.md').read_text()
+    sections = re.split(r'^### `([\w/]+)/`\s*$', text, flags=re.M)
+    listed = {folder: set(re.findall(r'`(\w+\.py)`', body))
+              for folder, body in zip(sections[1::2], sections[2::2])}
+    folders = ['hip_reflex/' + layer for layer in LAYERS] + ['sim_bridge']
+    assert sorted(listed) == sorted(folders)
+    for folder in folders:
+        present = {p.name for p in (REPO / folder).glob('*.py') if p.name != '__init__.py'}
+        assert listed[folder] == present, (
+            f'{folder}: not on the page {sorted(present - listed[folder])}, '
+            f'on the page but absent {sorted(listed[folder] - present)}')
