@@ -1,5 +1,5 @@
 """
-Default model and LQR of the closed-loop reflex (issue 6 items 1 and 5).
+Default model and LQR of the closed-loop reflex: the deployed values.
 
 * :data:`IDENTIFIED` holds the effective LIPFM parameters of the simulated SEA
   biped identified by :mod:`hip_reflex.estimation.identification` (``scripts/identify_sim.py``;
@@ -15,12 +15,11 @@ Default model and LQR of the closed-loop reflex (issue 6 items 1 and 5).
 
 import math
 
+from hip_reflex.control.lqr import design_lqr
 from hip_reflex.model.lipfm import LipfmParams
 import numpy as np
-from scipy.linalg import solve_continuous_are
 
-__all__ = ['IDENTIFIED', 'IDENTIFIED_DELAY', 'TUNED_Q', 'TUNED_R', 'lqr_gain', 'model_matrices',
-           'tuned_gain']
+__all__ = ['IDENTIFIED', 'IDENTIFIED_DELAY', 'TUNED_Q', 'TUNED_R', 'lqr_gain', 'tuned_gain']
 
 #: Effective LIPFM of the simulated SEA biped (``scripts/identify_sim.py``):
 #: ``omega = sqrt(g / com_height)``, torque gain ``1 / (mass com_height)``,
@@ -39,27 +38,13 @@ TUNED_Q = (68.93, 33.58, 915.8, 67.98)
 TUNED_R = 1.0
 
 
-def model_matrices(params):
-    """
-    Return ``(A, B)`` of the LIPFM ``s_dot = A s + B tau`` (DESIGN.md 4.1, paper Eqs. 3-4).
-
-    ``s = (x, x_dot, theta, theta_dot)``; ``x_ddot = omega^2 x - tau / (m z0)``,
-    ``theta_ddot = tau / J``.
-    """
-    w2 = params.omega ** 2
-    a = np.array([[0.0, 1.0, 0.0, 0.0], [w2, 0.0, 0.0, 0.0],
-                  [0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0]])
-    b = np.array([[0.0], [-1.0 / (params.mass * params.com_height)], [0.0],
-                  [1.0 / params.inertia]])
-    return a, b
-
-
 def lqr_gain(params, q, r):
     """
-    Continuous LQR gain ``K`` of ``tau = -K s`` for the LIPFM (paper Eq. 39).
+    Return the continuous LQR gain ``K`` of ``tau = -K s`` for the LIPFM (paper Eq. 39).
 
-    ``K = R^-1 B^T P`` with ``P`` from the continuous algebraic Riccati
-    equation (:func:`scipy.linalg.solve_continuous_are`).
+    The weights of the tuned search, designed by the one LQR designer,
+    :func:`hip_reflex.control.lqr.design_lqr` (``K = R^-1 B^T P``, ``P``
+    from the continuous algebraic Riccati equation).
 
     Parameters
     ----------
@@ -81,7 +66,8 @@ def lqr_gain(params, q, r):
     Raises
     ------
     ValueError
-        If ``q`` is not 4 finite non-negative numbers or ``r`` is not finite > 0.
+        If ``q`` is not 4 or 5 finite non-negative numbers, ``r`` is not
+        finite > 0, or ``params`` is not a :class:`LipfmParams`.
 
     """
     if not isinstance(params, LipfmParams):
@@ -91,13 +77,11 @@ def lqr_gain(params, q, r):
         raise ValueError(f'q must be 4 or 5 finite numbers >= 0, got {q!r}')
     if isinstance(r, bool) or not math.isfinite(float(r)) or float(r) <= 0.0:
         raise ValueError(f'r must be finite and > 0, got {r!r}')
-    a, b = model_matrices(params)
     weights = np.diag(q[:4])
     if q.size == 5:  # weight on the stable offset S = omega x + x_dot (paper Eq. 6)
         v = np.array([params.omega, 1.0, 0.0, 0.0])
         weights = weights + q[4] * np.outer(v, v)
-    p = solve_continuous_are(a, b, weights, np.array([[float(r)]]))
-    return tuple(float(k) for k in (b.T @ p / float(r)).ravel())
+    return tuple(float(k) for k in design_lqr(params, weights, float(r)))
 
 
 def tuned_gain(params=IDENTIFIED):
