@@ -1,0 +1,217 @@
+"""
+The bridge's state topics as ROS messages: joint states, IMU, ground truth, foot.
+
+Each function converts one reading of the plant (:mod:`sim_bridge.observation`,
+read only through its attributes) into its message, optionally filling a
+message in place. Frames follow ``docs/conventions.md``: world is REP-103 (x
+forward, z up), trunk pitch ``theta`` is a rotation about +y, the IMU sits at
+the trunk CoM aligned with the trunk.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Optional, Sequence
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PointStamped, Quaternion
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import Imu, JointState
+from sim_bridge.message_values import (finite_float, finite_floats, float_list,
+                                       MessageConversionError)
+
+
+def joint_state_message(joints, stamp: Time, names: Optional[Sequence[str]] = None,
+                        out: Optional[JointState] = None) -> JointState:
+    """
+    Convert a ``JointReading`` into ``sensor_msgs/JointState``.
+
+    Parameters
+    ----------
+    joints : JointReading
+        ``position`` [rad], ``velocity`` [rad/s], ``effort`` [N m] (the
+        measured spring torque of the SEA), one entry per joint.
+    stamp : builtin_interfaces.msg.Time
+        Simulation time of the reading.
+    names : sequence of str, optional
+        Joint names to publish (default: ``joints.names``); must have one
+        entry per joint.
+    out : sensor_msgs.msg.JointState, optional
+        A message to fill in place and return (the bridge reuses one per topic:
+        building a message costs more than filling it).
+
+    Returns
+    -------
+    sensor_msgs.msg.JointState
+
+    Raises
+    ------
+    MessageConversionError
+        If the arrays and names disagree in length.
+
+    """
+    names = list(joints.names if names is None else names)
+    position = float_list(joints.position, 'position')
+    velocity = float_list(joints.velocity, 'velocity')
+    effort = float_list(joints.effort, 'effort')
+    for label, values in (('position', position), ('velocity', velocity), ('effort', effort)):
+        if len(values) != len(names):
+            raise MessageConversionError(
+                f'joint {label} has {len(values)} values for {len(names)} names {names!r}')
+    msg = JointState() if out is None else out
+    msg.header.stamp = stamp
+    if list(msg.name) != names:
+        msg.name = names
+    msg.position = position
+    msg.velocity = velocity
+    msg.effort = effort
+    return msg
+
+
+def covariance_diagonal(variance: float) -> list:
+    """
+    Return a row-major 3x3 covariance for ``sensor_msgs/Imu``.
+
+    ``variance`` >= 0 gives ``diag(variance, variance, variance)``; a negative
+    value means "no estimate of this quantity" and gives ``-1`` in element 0,
+    as the message definition asks.
+    """
+    if not math.isfinite(variance):
+        raise MessageConversionError(f'variance must be finite, got {variance!r}')
+    if variance < 0.0:
+        return [-1.0] + [0.0] * 8
+    return [float(variance), 0.0, 0.0, 0.0, float(variance), 0.0, 0.0, 0.0, float(variance)]
+
+
+@dataclass(frozen=True)
+class ImuVariances:
+    """
+    Diagonal variances reported in ``sensor_msgs/Imu`` (negative = unknown).
+
+    Attributes
+    ----------
+    orientation : float
+        [rad^2] per axis.
+    angular_velocity : float
+        [(rad/s)^2] per axis.
+    linear_acceleration : float
+        [(m/s^2)^2] per axis.
+
+    """
+
+    orientation: float = 0.0
+    angular_velocity: float = 0.0
+    linear_acceleration: float = 0.0
+
+
+def imu_message(imu, stamp: Time, frame_id: str,
+                variances: ImuVariances = ImuVariances(),
+                out: Optional[Imu] = None) -> Imu:
+    """
+    Convert an ``ImuReading`` into ``sensor_msgs/Imu``.
+
+    Parameters
+    ----------
+    imu : ImuReading
+        ``orientation_xyzw`` (trunk to world), ``angular_velocity_body``
+        [rad/s] and ``linear_acceleration_body`` [m/s^2] (specific force, +g
+        up at rest), both in the trunk (IMU) frame.
+    stamp : builtin_interfaces.msg.Time
+        Simulation time of the reading.
+    frame_id : str
+        The IMU frame (``imu_link`` by default in the bridge).
+    variances : ImuVariances
+        Diagonal covariances to report.
+    out : sensor_msgs.msg.Imu, optional
+        A message to fill in place and return.
+
+    Returns
+    -------
+    sensor_msgs.msg.Imu
+
+    Raises
+    ------
+    MessageConversionError
+        If a vector has the wrong length or a non-finite value, or the
+        quaternion is not of unit length.
+
+    """
+    quat = finite_floats(imu.orientation_xyzw, 4, 'orientation_xyzw')
+    norm = math.sqrt(sum(v * v for v in quat))
+    if abs(norm - 1.0) > 1e-6:
+        raise MessageConversionError(
+            f'orientation_xyzw {quat!r} is not a unit quaternion (norm {norm})')
+    omega = finite_floats(imu.angular_velocity_body, 3, 'angular_velocity_body')
+    accel = finite_floats(imu.linear_acceleration_body, 3, 'linear_acceleration_body')
+    msg = Imu() if out is None else out
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    o.x, o.y, o.z, o.w = quat
+    w.x, w.y, w.z = omega
+    a.x, a.y, a.z = accel
+    msg.orientation_covariance = covariance_diagonal(variances.orientation)
+    msg.angular_velocity_covariance = covariance_diagonal(variances.angular_velocity)
+    msg.linear_acceleration_covariance = covariance_diagonal(variances.linear_acceleration)
+    return msg
+
+
+def pitch_quaternion(theta: float) -> Quaternion:
+    """
+    Return the quaternion of a rotation by ``theta`` [rad] about +y.
+
+    ``q = (x, y, z, w) = (0, sin(theta/2), 0, cos(theta/2))``.
+    """
+    return Quaternion(x=0.0, y=math.sin(0.5 * theta), z=0.0, w=math.cos(0.5 * theta))
+
+
+def ground_truth_message(truth, stamp: Time, frame_id: str = 'world',
+                         child_frame_id: str = 'com',
+                         out: Optional[Odometry] = None) -> Odometry:
+    """
+    Convert a ``GroundTruth`` into ``nav_msgs/Odometry``.
+
+    ``pose.position`` is the whole-robot CoM in the world frame [m],
+    ``pose.orientation`` the trunk pitch as a rotation about +y,
+    ``twist.linear`` the CoM velocity [m/s] and ``twist.angular.y`` the pitch
+    rate [rad/s]. Note: nav_msgs/Odometry documents the twist in the child
+    frame; here it is expressed in the *world* frame (``frame_id``), because
+    the evaluation reads the horizontal CoM velocity x_dot directly. For the
+    pitch rate both frames agree (planar motion about y). The covariances are
+    zero: this is the simulator's exact state. ``out`` is an optional message
+    to fill in place and return.
+
+    Raises
+    ------
+    MessageConversionError
+        If a vector has the wrong length or a value is not finite.
+
+    """
+    position = finite_floats(truth.com_position_world, 3, 'com_position_world')
+    velocity = finite_floats(truth.com_velocity_world, 3, 'com_velocity_world')
+    theta = finite_float(truth.trunk_pitch, 'trunk_pitch')
+    theta_dot = finite_float(truth.trunk_pitch_rate, 'trunk_pitch_rate')
+    msg = Odometry() if out is None else out
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    p, q, v = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear
+    p.x, p.y, p.z = position
+    q.x, q.y, q.z, q.w = 0.0, math.sin(0.5 * theta), 0.0, math.cos(0.5 * theta)
+    v.x, v.y, v.z = velocity
+    msg.twist.twist.angular.y = theta_dot
+    return msg
+
+
+def foot_message(truth, stamp: Time, frame_id: str,
+                 out: Optional[PointStamped] = None) -> PointStamped:
+    """
+    Convert a ``GroundTruth``'s foot position into ``geometry_msgs/PointStamped``.
+
+    The point is the mean of both foot-sphere centres in ``frame_id`` (world)
+    [m]; ``out`` is an optional message to fill in place and return.
+    """
+    msg = PointStamped() if out is None else out
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.point.x, msg.point.y, msg.point.z = (float(v) for v in truth.foot_position_world)
+    return msg
