@@ -8,6 +8,15 @@ The node turns each :class:`ParameterSpec` into an
 ``rcl_interfaces/ParameterDescriptor`` and validates every value with
 :func:`validate_parameter` in its on-set-parameters callback, so values from
 YAML files are checked at start-up as well as at run time.
+
+The bridge parameters: ``mode`` (realtime | lockstep), ``joints``, ``gui``,
+``command_timeout`` [s sim], ``lockstep_timeout`` [s wall], ``push_duration``
+[s sim], ``real_time_factor``, ``max_catch_up_steps``, ``control_period_steps``,
+``clock_period_steps`` (``/clock`` every that many steps, default 10),
+``diagnostics_period`` [s wall], ``imu_frame_id``, ``world_frame_id``,
+``com_frame_id``, ``initial_x`` / ``initial_x_dot`` / ``initial_theta`` /
+``initial_theta_dot`` (perturbation at start and on every reset), and the IMU
+variances.
 """
 
 from dataclasses import dataclass, fields
@@ -302,3 +311,58 @@ def _attribute_descriptions(doc: str) -> dict:
             for name in match.group(1).split(','):
                 out[name.strip()] = ' '.join(text)
     return out
+
+
+def validate_sim_parameter(name: str, value: Any, accepted: Mapping[str, Any]) -> None:
+    """
+    Check a robot parameter against the ones accepted so far (SimConfig rules).
+
+    Parameters
+    ----------
+    name : str
+        A name from :func:`sim_parameter_specs`.
+    value : object
+        The proposed value.
+    accepted : mapping
+        The robot parameters accepted so far, by name.
+
+    Raises
+    ------
+    BridgeParameterError
+        If ``SimConfig`` rejects the value and names this very field; a
+        conflict with a field declared later is reported when the config is
+        built.
+
+    """
+    from sim_bridge.config import SimConfig, SimConfigError
+    leaf = 'actuator_mode' if name == 'actuators.mode' else name.rsplit('.', 1)[-1]
+    try:
+        SimConfig.from_dict({**accepted, name: value})
+    except SimConfigError as exc:
+        # Only a complaint about this very field rejects it here; a conflict
+        # with a field declared later is reported when the config is built.
+        if re.search(rf'\b{re.escape(leaf)}\b', str(exc)):
+            raise BridgeParameterError(f'{name}: {exc}') from exc
+
+
+def validate_node_parameter(name: str, value: Any, sim_names, accepted: Mapping[str, Any]) -> None:
+    """
+    Check a value set on the ``sim_bridge`` node, whichever parameter it is.
+
+    A robot-model parameter (in ``sim_names``) goes through
+    :func:`validate_sim_parameter` against the ``accepted`` ones,
+    ``use_sim_time`` must stay false, any other through :func:`validate_parameter`.
+
+    Raises
+    ------
+    BridgeParameterError
+        If the value is rejected; the message names the parameter.
+
+    """
+    if name in sim_names:
+        validate_sim_parameter(name, value, accepted)
+    elif name == 'use_sim_time':
+        if value:
+            raise BridgeParameterError('use_sim_time must stay false: sim_bridge publishes /clock')
+    else:
+        validate_parameter(name, value)
