@@ -32,22 +32,12 @@ import sys
 import tempfile
 import time
 
+from hip_reflex.eval.installed import command, config_path, SOURCE_ROOT
 from hip_reflex.eval.live_trial import cpu_seconds
 from machine import cpu_model
 
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-def _argv(name: str, module: str):
-    try:
-        from ament_index_python.packages import get_package_prefix
-        exe = Path(get_package_prefix('hip_reflex')) / 'lib' / 'hip_reflex' / name
-        if os.access(exe, os.X_OK):
-            return [str(exe)]
-    except (ImportError, LookupError, OSError, ValueError):
-        pass
-    return [sys.executable, '-c', f'import sys; from {module} import main; sys.exit(main())']
 
 
 def _group_pids(pgid: int):
@@ -84,11 +74,10 @@ def _sample(pgid: int):
 
 def _config(name: str) -> str:
     """Return the installed config file (the launch file's), or the source tree's."""
-    try:
-        from hip_reflex.eval.live_trial import config_file
-        return config_file(name)
-    except (ImportError, LookupError, FileNotFoundError, ValueError):
-        return str(REPO / 'config' / name)
+    path = config_path(name)
+    if path is None:
+        raise FileNotFoundError(f'config/{name} is neither installed nor in {SOURCE_ROOT}')
+    return str(path)
 
 
 #: The measured set-ups: the executor of reflex_node and of the bare echo beside it.
@@ -150,9 +139,9 @@ def run(seconds: float, warmup: float, interval: float):
     for executor, label in PHASES:
         env = dict(base, HIP_REFLEX_EXECUTOR=executor)
         commands = {
-            'sim_bridge': _argv('sim_bridge', 'sim_bridge.node')
+            'sim_bridge': command('sim_bridge', 'sim_bridge.node')
             + ['--ros-args', '--params-file', _config('sim.yaml'), '-p', 'mode:=realtime'],
-            'reflex_node': _argv('reflex_node', 'hip_reflex.nodes.reflex_node')
+            'reflex_node': command('reflex_node', 'hip_reflex.nodes.reflex_node')
             + ['--ros-args', '--params-file', _config('reflex.yaml'),
                '-p', 'use_sim_time:=true'],
             'bare_echo': [sys.executable, str(Path(__file__).with_name('bare_echo.py')),

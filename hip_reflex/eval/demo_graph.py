@@ -36,13 +36,13 @@ from pathlib import Path
 import re
 import signal
 import subprocess
-import sys
 import time
 from typing import List, Optional, Tuple
 
 from hip_reflex.eval.bag import BagWriter
 from hip_reflex.eval.bag_recorder import BagRecorder
 from hip_reflex.eval.episode import Episode, PlanInfo
+from hip_reflex.eval.installed import command, config_path, SOURCE_ROOT
 from hip_reflex.eval.scenarios import Controller, Scenario, Variant
 from sim_bridge.config import FALL_COM_HEIGHT, FALL_PITCH_LIMIT
 
@@ -113,32 +113,9 @@ class GraphOptions:
     protocol: str = 'push'
 
 
-def _executable(name: str, module: str) -> List[str]:
-    """Command line of an installed executable, or ``python -c`` on its entry point."""
-    try:
-        from ament_index_python.packages import get_package_prefix, PackageNotFoundError
-        try:
-            path = Path(get_package_prefix('hip_reflex')) / 'lib' / 'hip_reflex' / name
-            if os.access(path, os.X_OK):
-                return [str(path)]
-        except (PackageNotFoundError, OSError):  # OSError: AMENT_PREFIX_PATH not set
-            pass
-    except ImportError:
-        pass
-    return [sys.executable, '-c', f'import sys; from {module} import main; sys.exit(main())']
-
-
 def reflex_params_file() -> Optional[Path]:
     """Return the installed ``config/reflex.yaml`` (or the source tree's), if any."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = Path(get_package_share_directory('hip_reflex')) / 'config' / 'reflex.yaml'
-        if path.is_file():
-            return path
-    except (ImportError, LookupError, OSError, ValueError):
-        pass
-    path = Path(__file__).resolve().parent.parent / 'config' / 'reflex.yaml'
-    return path if path.is_file() else None
+    return config_path('reflex.yaml')
 
 
 def _ros_value(value) -> str:
@@ -176,7 +153,7 @@ class _Processes:
         log = open(log_dir / f'{name}.log', 'wb')
         env = dict(os.environ)
         # The source tree this module comes from, for the `python -c` fallback.
-        source = str(Path(__file__).resolve().parent.parent)
+        source = str(SOURCE_ROOT)
         env['PYTHONPATH'] = os.pathsep.join(p for p in (env.get('PYTHONPATH', ''), source) if p)
         proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT,
                                 start_new_session=True, env=env)
@@ -368,7 +345,7 @@ class GraphEpisodeRunner:
         args = ['--ros-args']
         for k, v in bridge_params.items():
             args += ['-p', f'{k}:={_ros_value(v)}']
-        procs.start('sim_bridge', _executable('sim_bridge', 'sim_bridge.node') + args,
+        procs.start('sim_bridge', command('sim_bridge', 'sim_bridge.node') + args,
                     self.log_dir)
         args = ['--ros-args']
         if params_file is not None:
@@ -379,7 +356,7 @@ class GraphEpisodeRunner:
         overrides.write_text(_params_yaml(reflex_params))
         args += ['--params-file', str(overrides)]
         procs.start('reflex_node',
-                    _executable('reflex_node', 'hip_reflex.nodes.reflex_node') + args,
+                    command('reflex_node', 'hip_reflex.nodes.reflex_node') + args,
                     self.log_dir)
 
     # ------------------------------------------------------------------ episode

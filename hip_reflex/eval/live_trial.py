@@ -39,6 +39,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 from hip_reflex.control.control_defaults import IDENTIFIED
 from hip_reflex.eval.evaluation import recovery_time
+from hip_reflex.eval.installed import config_file, executable, installed_prefix  # noqa: F401
 
 #: |trunk pitch| [rad] and CoM height [m] counted as a fall (the simulator's).
 FALL_PITCH = 1.4
@@ -158,28 +159,6 @@ class TrialResult:
             if message not in seen:
                 seen.append(message)
         return seen
-
-
-def installed_prefix() -> Path:
-    """Return the install prefix of ``hip_reflex`` (``ros2 run``'s lookup)."""
-    from ament_index_python.packages import get_package_prefix
-    return Path(get_package_prefix('hip_reflex'))
-
-
-def executable(name: str) -> str:
-    """Return ``<prefix>/lib/hip_reflex/<name>``, as ``ros2 run hip_reflex <name>`` runs it."""
-    path = installed_prefix() / 'lib' / 'hip_reflex' / name
-    if not os.access(path, os.X_OK):
-        raise FileNotFoundError(f'{path} is not an installed executable (colcon build first)')
-    return str(path)
-
-
-def config_file(name: str) -> str:
-    """Return ``<prefix>/share/hip_reflex/config/<name>``."""
-    path = installed_prefix() / 'share' / 'hip_reflex' / 'config' / name
-    if not path.is_file():
-        raise FileNotFoundError(f'{path} is not installed (colcon build first)')
-    return str(path)
 
 
 def _ros_args(params: Dict[str, object]) -> List[str]:
