@@ -29,156 +29,27 @@ bridge and reflex nodes in this process on the driver's executor instead
 (used by the tests).
 """
 
-from dataclasses import dataclass
 import math
-import os
 from pathlib import Path
 import re
-import signal
-import subprocess
 import time
-from typing import List, Optional, Tuple
+from typing import List, Optional
 
 from hip_reflex.eval.bag import BagWriter
 from hip_reflex.eval.bag_recorder import BagRecorder
 from hip_reflex.eval.episode import Episode, PlanInfo
-from hip_reflex.eval.installed import command, config_path, SOURCE_ROOT
+from hip_reflex.eval.graph_setup import (FALL_HEIGHT, FALL_PITCH, GRAPH_TOPICS, GraphError,
+                                         GraphOptions, REFLEX_NODES, REFLEX_PREFIXES, STAND,
+                                         VariantNotApplicable)
+from hip_reflex.eval.installed import command, config_path
+from hip_reflex.eval.launch_args import params_yaml, ros_args
+from hip_reflex.eval.processes import Processes
 from hip_reflex.eval.scenarios import Controller, Scenario, Variant
-from sim_bridge.config import FALL_COM_HEIGHT, FALL_PITCH_LIMIT
-
-#: DESIGN.md 3.2 topics with their types (the service /sim_bridge/reset is not a topic).
-GRAPH_TOPICS = (
-    ('/joint_states', 'sensor_msgs/msg/JointState'),
-    ('/imu/data', 'sensor_msgs/msg/Imu'),
-    ('/effort_controller/commands', 'std_msgs/msg/Float64MultiArray'),
-    ('/clock', 'rosgraph_msgs/msg/Clock'),
-    ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray'),
-    ('/push', 'geometry_msgs/msg/WrenchStamped'),
-    ('/sim_bridge/impulse', 'geometry_msgs/msg/TwistStamped'),
-    ('/sim_bridge/ground_truth', 'nav_msgs/msg/Odometry'),
-    ('/sim_bridge/foot', 'geometry_msgs/msg/PointStamped'),
-)
-#: Namespaces of the reflex nodes' own outputs (recorded as discovered).
-REFLEX_PREFIXES = ('/reflex_node/', '/disturbance_classifier/', '/primitive_generator/',
-                   '/lqr_fallback/')
-REFLEX_NODES = ('reflex_node', 'disturbance_classifier', 'primitive_generator',
-                'lqr_fallback')
-#: Ground truth beyond these means fallen: the simulated biped's own limits.
-FALL_PITCH = FALL_PITCH_LIMIT  # [rad]
-FALL_HEIGHT = FALL_COM_HEIGHT  # [m]
-#: Standing time under the reflex before the push [s of sim time] (the user's protocol).
-STAND = 3.0
-
-
-class GraphError(RuntimeError):
-    """The graph did not come up or did not run (the message says what was seen)."""
-
-
-class VariantNotApplicable(GraphError):
-    """The running reflex_node does not offer this controller variant."""
-
-
-@dataclass(frozen=True)
-class GraphOptions:
-    """
-    How to run the graph.
-
-    Attributes
-    ----------
-    duration : float
-        Simulated time after the push [s].
-    wall_limit : float
-        Longest wall-clock time of one episode [s].
-    launch : {'subprocess', 'inprocess'}
-        Installed executables as processes, or nodes in this process.
-    gui : bool
-        Open the PyBullet GUI in the bridge.
-    sensor_timeout : float
-        The reflex's (wall-clock) sensor timeout: generous on a loaded machine [s].
-    mode : {'lockstep', 'realtime'}
-        The simulator's mode (lockstep: deterministic, the default of the demo).
-    protocol : {'push', 'reset'}
-        ``'push'``: stand, then push while running (impulse); ``'reset'``: the
-        push as the reset perturbation (a cold start; the paper's ATB pitch
-        always is).
-
-    """
-
-    duration: float = 4.0
-    wall_limit: float = 60.0
-    launch: str = 'subprocess'
-    gui: bool = False
-    sensor_timeout: float = 0.5
-    mode: str = 'lockstep'
-    protocol: str = 'push'
 
 
 def reflex_params_file() -> Optional[Path]:
     """Return the installed ``config/reflex.yaml`` (or the source tree's), if any."""
     return config_path('reflex.yaml')
-
-
-def _ros_value(value) -> str:
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    return str(value)
-
-
-def _params_yaml(values: dict) -> str:
-    """Return a ROS params file setting ``values`` for ``/**`` and each reflex node."""
-    lines = []
-    for section in ('/**',) + REFLEX_NODES:
-        lines += [f"'{section}':" if section == '/**' else f'{section}:', '  ros__parameters:']
-        lines += [f'    {k}: {_yaml_value(v)}' for k, v in values.items()]
-    return '\n'.join(lines) + '\n'
-
-
-def _yaml_value(value) -> str:
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, str):
-        return f"'{value}'"
-    return str(value)
-
-
-class _Processes:
-    """Subprocesses in their own process groups, stopped by pid at the end."""
-
-    def __init__(self):
-        self.procs: List[Tuple[str, subprocess.Popen]] = []
-
-    def start(self, name: str, argv: List[str], log_dir: Path) -> subprocess.Popen:
-        log = open(log_dir / f'{name}.log', 'wb')
-        env = dict(os.environ)
-        # The source tree this module comes from, for the `python -c` fallback.
-        source = str(SOURCE_ROOT)
-        env['PYTHONPATH'] = os.pathsep.join(p for p in (env.get('PYTHONPATH', ''), source) if p)
-        proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT,
-                                start_new_session=True, env=env)
-        log.close()
-        self.procs.append((name, proc))
-        return proc
-
-    def stop(self, timeout: float = 5.0) -> None:
-        for _, proc in self.procs:
-            if proc.poll() is None:
-                try:
-                    os.killpg(proc.pid, signal.SIGINT)
-                except ProcessLookupError:
-                    pass
-        deadline = time.monotonic() + timeout
-        for _, proc in self.procs:
-            try:
-                proc.wait(max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                try:
-                    os.killpg(proc.pid, signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
-                proc.wait(2.0)
-        self.procs.clear()
 
 
 class GraphEpisodeRunner:
@@ -216,7 +87,7 @@ class GraphEpisodeRunner:
         self.node.destroy_node()
 
     # ------------------------------------------------------------------ helpers
-    def _spin_until(self, predicate, limit: float, procs: Optional[_Processes] = None) -> bool:
+    def _spin_until(self, predicate, limit: float, procs: Optional[Processes] = None) -> bool:
         deadline = time.monotonic() + limit
         while not predicate():
             if time.monotonic() > deadline:
@@ -313,7 +184,7 @@ class GraphEpisodeRunner:
             raise GraphError(f'sim_bridge refused the push {values}: {refused}')
 
     # ------------------------------------------------------------------ start
-    def _start(self, variant: Variant, procs: _Processes, inprocess: list) -> None:
+    def _start(self, variant: Variant, procs: Processes, inprocess: list) -> None:
         opts = self.options
         # A lockstep timeout far above the reflex's tick on a loaded machine: the
         # bridge waits for the command instead of stepping without it (deterministic).
@@ -342,9 +213,7 @@ class GraphEpisodeRunner:
             for node in inprocess:
                 self.executor.add_node(node)
             return
-        args = ['--ros-args']
-        for k, v in bridge_params.items():
-            args += ['-p', f'{k}:={_ros_value(v)}']
+        args = ['--ros-args', *ros_args(bridge_params)]
         procs.start('sim_bridge', command('sim_bridge', 'sim_bridge.node') + args,
                     self.log_dir)
         args = ['--ros-args']
@@ -353,7 +222,7 @@ class GraphEpisodeRunner:
         # A second params file, for every node by name: a node-named section of the
         # first file would win over a plain `-p` (which is `/**`).
         overrides = self.log_dir / 'reflex_overrides.yaml'
-        overrides.write_text(_params_yaml(reflex_params))
+        overrides.write_text(params_yaml(reflex_params, REFLEX_NODES))
         args += ['--params-file', str(overrides)]
         procs.start('reflex_node',
                     command('reflex_node', 'hip_reflex.nodes.reflex_node') + args,
@@ -389,7 +258,7 @@ class GraphEpisodeRunner:
     def _run_variant(self, scenario, controller, variant, bag_path: Path, omega: float):
         opts = self.options
         started = time.monotonic()
-        procs, inprocess = _Processes(), []
+        procs, inprocess = Processes(), []
         if bag_path.exists():
             bag_path.unlink()
         writer = BagWriter(bag_path)
@@ -481,4 +350,7 @@ class GraphEpisodeRunner:
         return episode
 
 
-__all__ = ['GraphEpisodeRunner', 'GraphOptions', 'GraphError', 'PlanInfo', 'GRAPH_TOPICS']
+# The graph's set-up (graph_setup) stays importable from here.
+__all__ = ['GraphEpisodeRunner', 'GraphOptions', 'GraphError', 'PlanInfo', 'GRAPH_TOPICS',
+           'FALL_HEIGHT', 'FALL_PITCH', 'REFLEX_NODES', 'REFLEX_PREFIXES', 'STAND',
+           'VariantNotApplicable', 'reflex_params_file']
