@@ -21,203 +21,26 @@ Messages are given either as CDR bytes (what an rclpy subscription with
 ``raw=True`` delivers: the recorder stores them untouched, like rosbag2) or
 as objects/dicts encoded here with ``mcap_ros2``'s dynamic CDR encoder.
 
-The ``.msg`` files are looked up under ``share/<pkg>/msg/`` of every prefix
-in ``AMENT_PREFIX_PATH`` and of the running Python's prefix (the venv).
+The schemas are made in :mod:`hip_reflex.eval.bag_schema`, the rosbag2
+metadata in :mod:`hip_reflex.eval.bag_metadata`; :func:`read_topics`
+(:mod:`hip_reflex.eval.bag_reader`) reads a bag back.  Their public names
+are importable from here.
 """
 
-from dataclasses import dataclass, field
-import json
-import os
+from dataclasses import dataclass
 from pathlib import Path
 import re
-import sys
 import time
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any, Dict, Optional
+
+from hip_reflex.eval.bag_metadata import BagSummary, metadata_yaml, ROSBAG2_VERSION, TopicQos
+from hip_reflex.eval.bag_reader import read_topics
+from hip_reflex.eval.bag_schema import (BagError, DEFINITION_SEPARATOR, message_definition,
+                                        normalize_type_name, PRIMITIVE_TYPES, type_hash)
 
 __all__ = ['BagError', 'BagWriter', 'TopicQos', 'message_definition', 'type_hash',
-           'normalize_type_name']
-
-#: rosbag2's separator between the definitions of a schema.
-DEFINITION_SEPARATOR = '=' * 80
-#: Fields of a .msg whose type needs no definition of its own.
-PRIMITIVE_TYPES = frozenset((
-    'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
-    'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'))
-#: The rosbag2 bag format version written into the metadata (Jazzy).
-ROSBAG2_VERSION = 9
-
-_TYPE_RE = re.compile(r'^([A-Za-z][A-Za-z0-9_]*)/(?:msg/)?([A-Za-z][A-Za-z0-9_]*)$')
-_CONSTANT_RE = re.compile(r'^\S+\s+[A-Za-z][A-Za-z0-9_]*\s*=')
-
-
-class BagError(ValueError):
-    """A bad topic, type, message or time given to the bag writer (the message names it)."""
-
-
-def normalize_type_name(type_name: str) -> str:
-    """
-    Return ``pkg/msg/Type`` for ``pkg/msg/Type`` or ``pkg/Type``.
-
-    Raises
-    ------
-    BagError
-        If ``type_name`` is not a message type name.
-
-    """
-    match = _TYPE_RE.match(type_name) if isinstance(type_name, str) else None
-    if match is None:
-        raise BagError(f'not a ROS message type name: {type_name!r} (expected pkg/msg/Type)')
-    return f'{match.group(1)}/msg/{match.group(2)}'
-
-
-def _share_dirs() -> List[Path]:
-    prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
-    prefixes.append(sys.prefix)
-    seen, out = set(), []
-    for prefix in prefixes:
-        share = Path(prefix) / 'share'
-        if share not in seen:
-            seen.add(share)
-            out.append(share)
-    return out
-
-
-def _interface_file(type_name: str, suffix: str) -> Optional[Path]:
-    package, _, name = normalize_type_name(type_name).split('/')
-    for share in _share_dirs():
-        path = share / package / 'msg' / f'{name}{suffix}'
-        if path.is_file():
-            return path
-    return None
-
-
-def _field_types(text: str, package: str) -> List[str]:
-    """Return the complex types (``pkg/msg/Type``) used by the fields of a .msg text."""
-    found = []
-    for raw in text.splitlines():
-        line = raw.split('#', 1)[0].strip()
-        if not line:
-            continue
-        if _CONSTANT_RE.match(line):
-            continue  # a constant: 'int8 NAME=1'
-        type_token = line.split()[0]
-        base = re.sub(r'\[.*\]$', '', type_token)
-        base = re.sub(r'<=\d+$', '', base)
-        if base in PRIMITIVE_TYPES:
-            continue
-        if base == 'Header':
-            found.append('std_msgs/msg/Header')
-        elif '/' in base:
-            found.append(normalize_type_name(base))
-        else:
-            found.append(f'{package}/msg/{base}')
-    return found
-
-
-def message_definition(type_name: str) -> str:
-    """
-    Return the ``ros2msg`` schema text of a message type with all its dependencies.
-
-    Parameters
-    ----------
-    type_name : str
-        ``pkg/msg/Type`` (or ``pkg/Type``).
-
-    Returns
-    -------
-    str
-        The type's ``.msg`` text, then for each dependency (depth first, once)
-        a separator line, ``MSG: pkg/msg/Dep`` and its ``.msg`` text.
-
-    Raises
-    ------
-    BagError
-        If the ``.msg`` file of the type or of a dependency is not installed.
-
-    """
-    root = normalize_type_name(type_name)
-    order: List[str] = []
-    texts: Dict[str, str] = {}
-
-    def visit(name: str) -> None:
-        if name in texts:
-            return
-        path = _interface_file(name, '.msg')
-        if path is None:
-            raise BagError(f'no .msg definition of {name!r} under share/ of '
-                           f'{[str(s) for s in _share_dirs()]}')
-        texts[name] = path.read_text()
-        order.append(name)
-        for dep in _field_types(texts[name], name.split('/')[0]):
-            visit(dep)
-
-    visit(root)
-    parts = [texts[root].rstrip('\n')]
-    for name in order[1:]:
-        parts.append(f'{DEFINITION_SEPARATOR}\nMSG: {name}\n{texts[name].rstrip()}')
-    return '\n'.join(parts) + '\n'
-
-
-def type_hash(type_name: str) -> str:
-    """Return the RIHS01 type hash from the installed ``.json`` description ('' if none)."""
-    name = normalize_type_name(type_name)
-    path = _interface_file(name, '.json')
-    if path is None:
-        return ''
-    try:
-        hashes = json.loads(path.read_text()).get('type_hashes', [])
-    except ValueError:
-        return ''
-    for entry in hashes:
-        if entry.get('type_name') == name:
-            return str(entry.get('hash_string', ''))
-    return ''
-
-
-@dataclass(frozen=True)
-class TopicQos:
-    """
-    The QoS a topic's publisher offered, as rosbag2 stores it (``offered_qos_profiles``).
-
-    Attributes
-    ----------
-    reliability : str
-        ``'reliable'`` or ``'best_effort'``.
-    durability : str
-        ``'volatile'`` or ``'transient_local'``.
-    history : str
-        ``'keep_last'`` or ``'keep_all'``.
-    depth : int
-        History depth.
-
-    """
-
-    reliability: str = 'reliable'
-    durability: str = 'volatile'
-    history: str = 'keep_last'
-    depth: int = 10
-
-    def __post_init__(self):
-        for name, allowed in (('reliability', ('reliable', 'best_effort')),
-                              ('durability', ('volatile', 'transient_local')),
-                              ('history', ('keep_last', 'keep_all'))):
-            if getattr(self, name) not in allowed:
-                raise BagError(f'TopicQos.{name} must be one of {allowed}, '
-                               f'got {getattr(self, name)!r}')
-        if isinstance(self.depth, bool) or not isinstance(self.depth, int) or self.depth < 0:
-            raise BagError(f'TopicQos.depth must be an integer >= 0, got {self.depth!r}')
-
-    def to_yaml(self) -> str:
-        """Return the rosbag2 (version 9) YAML of a one-publisher profile list."""
-        infinite = '    sec: 9223372036\n    nsec: 854775807\n'
-        lines = [f'- history: {self.history}', f'  depth: {self.depth}',
-                 f'  reliability: {self.reliability}', f'  durability: {self.durability}']
-        for key in ('deadline', 'lifespan'):
-            lines.append(f'  {key}:\n{infinite.rstrip()}')
-        lines.append('  liveliness: automatic')
-        lines.append(f'  liveliness_lease_duration:\n{infinite.rstrip()}')
-        lines.append('  avoid_ros_namespace_conventions: false')
-        return '\n'.join(lines) + '\n'
+           'normalize_type_name', 'BagSummary', 'DEFINITION_SEPARATOR', 'PRIMITIVE_TYPES',
+           'ROSBAG2_VERSION', 'read_topics']
 
 
 @dataclass
@@ -229,16 +52,6 @@ class _Topic:
     schema_id: int
     count: int = 0
     encoder: Any = None
-
-
-@dataclass
-class BagSummary:
-    """What a finished bag holds: path, message count per topic, time span [ns]."""
-
-    path: Path
-    counts: Dict[str, int] = field(default_factory=dict)
-    start_ns: int = 0
-    end_ns: int = 0
 
 
 def _import_mcap():
@@ -398,36 +211,12 @@ class BagWriter:
         return value
 
     # ------------------------------------------------------------------- close
-    def _metadata_yaml(self) -> str:
-        start = self._start_ns or 0
-        duration = (self._end_ns - start) if self._end_ns is not None else 0
-        total = sum(t.count for t in self._topics.values())
-        empty = '""'
-        lines = ['rosbag2_bagfile_information:', f'  version: {ROSBAG2_VERSION}',
-                 '  storage_identifier: mcap', '  duration:',
-                 f'    nanoseconds: {duration}', '  starting_time:',
-                 f'    nanoseconds_since_epoch: {start}', f'  message_count: {total}',
-                 '  topics_with_message_count:']
-        for t in self._topics.values():
-            qos = t.qos.to_yaml().replace('\n', '\n        ').rstrip()
-            lines += ['    - topic_metadata:', f'        name: {t.name}',
-                      f'        type: {t.type_name}', '        serialization_format: cdr',
-                      f'        offered_qos_profiles:\n        {qos}',
-                      f'        type_description_hash: {type_hash(t.type_name) or empty}',
-                      f'      message_count: {t.count}']
-        lines += ['  compression_format: ""', '  compression_mode: ""',
-                  f'  relative_file_paths:\n    - {self.path.name}', '  files:',
-                  f'    - path: {self.path.name}', '      starting_time:',
-                  f'        nanoseconds_since_epoch: {start}', '      duration:',
-                  f'        nanoseconds: {duration}', f'      message_count: {total}',
-                  '  custom_data: ~', '  ros_distro: jazzy']
-        return '\n'.join(lines) + '\n'
-
     def close(self) -> BagSummary:
         """Write the rosbag2 metadata record and the MCAP summary; return what was written."""
         if self._closed:
             return self._summary
-        self._writer.add_metadata('rosbag2', {'serialized_metadata': self._metadata_yaml()})
+        self._writer.add_metadata('rosbag2', {'serialized_metadata': metadata_yaml(
+            self.path.name, self._topics.values(), self._start_ns, self._end_ns)})
         self._writer.finish()
         self._stream.close()
         self._closed = True
@@ -446,21 +235,3 @@ class BagWriter:
     def __exit__(self, *exc) -> None:
         """Close (finish the file) on exit."""
         self.close()
-
-
-def read_topics(path, topics: Optional[Sequence[str]] = None):
-    """
-    Yield ``(topic, log_time_ns, message)`` from a bag, decoded with ``mcap_ros2``.
-
-    A convenience for tools and reports (the tests also read with ``rosbags``).
-    """
-    try:
-        from mcap.reader import make_reader
-        from mcap_ros2.decoder import DecoderFactory
-    except ImportError as exc:  # pragma: no cover - environment dependent
-        raise ImportError('reading bags needs mcap-ros2-support: pip install '
-                          'mcap-ros2-support') from exc
-    with open(path, 'rb') as stream:
-        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        for _, channel, message, decoded in reader.iter_decoded_messages(topics=topics):
-            yield channel.topic, message.log_time, decoded
