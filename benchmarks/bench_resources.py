@@ -33,7 +33,7 @@ import tempfile
 import time
 
 from hip_reflex.eval.installed import command, config_path, SOURCE_ROOT
-from hip_reflex.eval.live_trial import cpu_seconds
+from hip_reflex.eval.processes import cpu_seconds
 from machine import cpu_model
 
 
