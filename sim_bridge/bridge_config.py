@@ -24,7 +24,9 @@ import math
 import re
 from typing import Any, Mapping, Optional, Tuple
 
-DEFAULT_JOINTS = ('left_hip', 'left_knee', 'right_hip', 'right_knee')
+from sim_bridge.config import DEFAULT_JOINT_NAMES
+
+DEFAULT_JOINTS = DEFAULT_JOINT_NAMES  # the robot's joints, in command order
 MODES = ('realtime', 'lockstep')
 JOINT_COUNT = 4
 

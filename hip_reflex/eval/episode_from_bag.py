@@ -26,9 +26,10 @@ from typing import Optional
 
 from hip_reflex.eval.bag import read_topics
 from hip_reflex.eval.episode import Episode, PlanInfo
+from hip_reflex.model.robot_model import JOINT_ROLES
 from sim_bridge.config import FALL_COM_HEIGHT, FALL_PITCH_LIMIT
 
-DEFAULT_JOINTS = ('left_hip', 'left_knee', 'right_hip', 'right_knee')
+DEFAULT_JOINTS = JOINT_ROLES  # the reflex's joint order (the command's)
 #: Tolerance of the push stamp (the bridge reports it with 1 ms resolution) [s].
 STAMP_TOL = 6e-4
 KIND_NAMES = {1: 'STB', 2: 'ATB', 3: 'UTB', 4: 'PRATT'}
