@@ -1,5 +1,5 @@
 """
-The floor of a 1 kHz rclpy controller: a bare echo node (DESIGN of the benchmarks).
+The floor of a 1 kHz rclpy controller: a bare echo node (baseline of bench_latency.py).
 
 Subscribes ``/joint_states`` and ``/imu/data`` with sensor-data QoS (as the
 reflex does), pairs them by stamp and publishes one Float64MultiArray

@@ -1,12 +1,12 @@
 """
-Capture margin per controller (issue 7 item 6): the largest push each one recovers.
+Capture margin per controller: the largest push each one recovers.
 
 For each controller (closed-loop reflex, open-loop primitive, tuned LQR,
 Pratt's single bang; :func:`hip_reflex.eval.evaluation.controller_config`) on the
 simulated biped with SEA and with ideal hip actuators
 (``SimConfig(actuator_mode='ideal')``), bisects on the push size for the
 largest push that :func:`hip_reflex.eval.evaluation.run_episode` reports recovered
-(DESIGN.md 6 test on the ground truth, not fallen), for
+(recovery test on the ground truth, not fallen), for
 
 (a) a push through the CoM, ``x_dot0 > 0`` (``x0 = 0``), reported as
     ``S0 / Phi`` (``S0 = x_dot0``, paper Eq. 6, 13);
@@ -43,7 +43,7 @@ ACTUATORS = ('sea', 'ideal')
 PUSHES = ('x_dot', 'theta_dot')
 DURATION = 4.0  # [s]
 HOLD = 0.5  # [s] recovered for this long ends the episode
-#: Pitch limit of the model limit [rad] (the planner's, DESIGN.md; the plant falls at 1.4).
+#: Pitch limit of the model limit [rad] (the planner's; the plant falls at 1.4).
 THETA_MAX = DEFAULT_THETA_MAX
 #: Bisection steps of a search: (1/2)^7 < 1 % of the bracket.
 ITERATIONS = 7

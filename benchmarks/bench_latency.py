@@ -1,5 +1,5 @@
 """
-Reflex latency across processes, side by side with a bare rclpy echo (DESIGN.md 6).
+Reflex latency across processes, side by side with a bare rclpy echo (docs/benchmarks.md).
 
 Four processes on this machine, one run:
 

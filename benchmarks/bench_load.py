@@ -1,5 +1,5 @@
 """
-reflex_node under sustained load: 1 kHz of sensor data for 60 s over DDS (issue 8 item 5).
+reflex_node under sustained load: 1 kHz of sensor data for 60 s over DDS.
 
 ``reflex_node`` runs as its own process (the installed executable, or
 ``python -c`` on its entry point); this driver publishes ``/joint_states``

@@ -1,11 +1,11 @@
 """
-Recovery times of the paper's pushes per controller on the SEA biped (issue 6).
+Recovery times of the paper's pushes per controller on the SEA biped.
 
 For each controller (closed-loop reflex, re-planning, open-loop primitive,
-Pratt's single bang, tuned LQR) and each scenario of DESIGN.md 6, runs the
+Pratt's single bang, tuned LQR) and each of the paper's scenarios, runs the
 no-ROS episode (:func:`hip_reflex.eval.evaluation.run_episode`: plant, estimator,
 detector, commander at 1 kHz) over ``--seeds`` seeds of small sensor noise
-and prints the median and worst recovery time (ground truth, DESIGN.md 6),
+and prints the median and worst recovery time (ground truth, hip_reflex.eval.recovery),
 the falls, and the ratio to the tuned LQR.  ``--json PATH`` writes it all.
 
 The user's protocol: the robot stands for ``--stand`` seconds (3 by default)

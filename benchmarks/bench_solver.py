@@ -2,11 +2,11 @@
 Benchmark the primitive solver: per-call latency and batch throughput.
 
 Draws UTB states (seeded) over the recoverable region of the simulated biped
-(DESIGN.md section 5: m = 21.8 kg, z0 = 0.4 m, J = 1.6 kg m^2, tau_max =
+(docs/simulation.md: m = 21.8 kg, z0 = 0.4 m, J = 1.6 kg m^2, tau_max =
 20 N m), times ``solve_primitive(state, params, kind='UTB')`` one call at a
 time (median and p99 in microseconds, after a warm-up) and
 ``solve_primitives_batch`` on an (N, 4) array (states per second, median of
-repeats), and prints the CPU model.  Targets (issue 3): UTB median <= 50 us,
+repeats), and prints the CPU model.  Targets: UTB median <= 50 us,
 p99 <= 200 us, batch >= 500,000 states/s.
 
 Usage::

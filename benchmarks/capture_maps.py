@@ -1,5 +1,5 @@
 """
-Capture maps (issue 6 item 6): the recoverable region per controller, model and SEA simulation.
+Capture maps: the recoverable region per controller, model and SEA simulation.
 
 Two planes through the rest state:
 
@@ -9,10 +9,10 @@ Two planes through the rest state:
 *Model*: a state is recoverable if the universal primitive with the full
 ``tau_max`` exists (``|S0| < Phi``, :func:`hip_reflex.planning.solver.solve_primitive`)
 and its analytic peak pitch stays within the planner's limit
-``theta_max`` (DESIGN.md 4.4), on a fine grid.  *SEA simulation*: each point
+``theta_max`` (:mod:`hip_reflex.planning.limits`), on a fine grid.  *SEA simulation*: each point
 of a coarse grid is an episode (:func:`hip_reflex.eval.evaluation.run_episode`,
 sensor noise seed 0) for the open-loop primitive + LQR, the closed-loop
-reflex and the tuned LQR; recovered = the DESIGN.md 6 test holds within the
+reflex and the tuned LQR; recovered = the recovery test holds within the
 episode and the robot did not fall.  Areas are the recovered fraction of the
 grid times the plane's extent.  Writes a PNG (``--png``) and JSON (``--json``).
 

@@ -11,7 +11,7 @@ scaled by ``1/s`` (``s = (z0 c_z - r) / (z0 - r)``, :mod:`hip_reflex.eval.faults
 
 * the share of draws whose closed loop is unstable (spectral radius > 1),
 * the recovery rate of CoM pushes of 0.5 and 0.8 of the reflex's fault-free
-  limit (saturated at 20 N m, the DESIGN.md 6 test for 0.5 s within 4 s),
+  limit (saturated at 20 N m, the recovery test of hip_reflex.eval.recovery for 0.5 s within 4 s),
 
 for the tuned gain, for gains designed to be robust (the best worst-case decay
 over the box's corners found by Nelder-Mead on the LQR weights), and for the

@@ -1,5 +1,5 @@
 """
-Robustness Monte Carlo (issue 8 items 3-4): pushes with sensor faults and model error.
+Robustness Monte Carlo: pushes with sensor faults and model error.
 
 Without ROS, on the SEA biped: :func:`hip_reflex.eval.evaluation.run_episode`
 (plant, estimator, detector, commander at 1 kHz) plays a
@@ -15,7 +15,7 @@ fixed-gain LQR identify the torque gains online, :mod:`hip_reflex.estimation.ada
 2. Pushes of fractions of that limit; per push size ``n`` fault draws, each
    seeded ``seed + 1000 * size_index + episode`` and played by every
    controller with the same draw and noise (common random numbers).
-3. Per push size and controller: recovery rate (DESIGN.md 6 test on the
+3. Per push size and controller: recovery rate (recovery test on the
    ground truth) with its Wilson 95 % interval
    (``scipy.stats.binomtest(...).proportion_ci(method='wilson')``), falls,
    median and 90th-percentile recovery time of the recovered episodes (from
@@ -212,7 +212,7 @@ def summarise(results, fractions, limit, n):
 
 
 def targets(table):
-    """Check the issue 8 targets; return a list of {target, met, detail}."""
+    """Check the robustness targets; return a list of {target, met, detail}."""
     rows = {(r['fraction'], r['controller']): r for r in table}
     fractions = sorted({r['fraction'] for r in table})
     out = []

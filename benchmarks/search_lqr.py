@@ -1,10 +1,10 @@
 """
-Seeded random search of the LQR weights for a fair baseline (issue 6 item 5).
+Seeded random search of the LQR weights for a fair baseline.
 
 Each candidate ``Q = diag(q_x, q_xd, q_th, q_thd)``, ``R = 1`` (only the
 ratio matters) is drawn log-uniformly and run alone (``controller='lqr'``,
 saturated at tau_max, identified model, SEA plant, sensor noise seed 0) on
-the paper's three scenarios (DESIGN.md 6); the score is the mean recovery
+the paper's three scenarios; the score is the mean recovery
 time, infinite if any scenario falls or does not recover within 4 s.  The
 nominal weights of docs/simulation.md are candidate 0.  Every candidate is
 logged; the best is printed (it is TUNED_Q/TUNED_R in

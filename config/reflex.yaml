@@ -6,7 +6,7 @@
 # statically typed: `20` would be an integer and is refused for a float).
 /**:
   ros__parameters:
-    # Robot model (DESIGN.md 5; must match the robot or config/sim.yaml).
+    # Robot model (docs/simulation.md; must match the robot or config/sim.yaml).
     joints: [left_hip, left_knee, right_hip, right_knee]  # command order
     trunk_mass: 20.0          # [kg]
     trunk_inertia: 1.6        # [kg m^2] pitch, about the trunk CoM (LIPFM J)

@@ -2,7 +2,7 @@
 Push-recovery reflex for a standing point-foot biped using hip torque only.
 
 The top-level package exports the ROS-free reflex mathematics (paper
-sections 3-4, DESIGN.md section 4); importing it pulls in numpy and scipy
+sections 3-4, docs/paper_notes.md); importing it pulls in numpy and scipy
 only (no rclpy, pybullet or matplotlib).
 
 """

@@ -1,5 +1,5 @@
 """
-Identify the effective LIPFM of a robot from an MCAP bag (issue 6 item 1).
+Identify the effective LIPFM of a robot from an MCAP bag.
 
 Record the robot standing under the LQR with a hip-torque excitation
 (``/joint_states``, ``/imu/data``, ``/effort_controller/commands``), then::

@@ -1,5 +1,5 @@
 """
-Identify the effective LIPFM of the simulated SEA biped (issue 6 item 1).
+Identify the effective LIPFM of the simulated SEA biped.
 
 The tuned LQR keeps the robot up while a seeded multi-sine hip torque
 excites it; the estimator's output and the commanded hip torque are logged

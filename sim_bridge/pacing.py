@@ -1,7 +1,7 @@
 """
 When to step the physics: wall-clock pacing and lockstep (ROS-free).
 
-Two ways of running the simulated robot (DESIGN.md section 5):
+Two ways of running the simulated robot (docs/simulation.md):
 
 ``realtime``
     Like a robot: the simulation time follows the wall clock. A periodic

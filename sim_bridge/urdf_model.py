@@ -13,7 +13,7 @@ The two slider links are near-massless (1 g); they enforce the planar motion
 positions follow docs/conventions.md (thigh along the trunk's -z, straight
 knee). Inertias are written explicitly; load with
 ``flags=p.URDF_USE_INERTIA_FROM_FILE`` or PyBullet recomputes them from the
-collision shapes (DESIGN.md 5.1).
+collision shapes (docs/simulation.md).
 """
 
 from sim_bridge.config import SimConfig

@@ -1,4 +1,4 @@
-"""Tests of adaptation and its use by the Commander (issue 8: model error)."""
+"""Tests of adaptation and its use by the Commander (model error)."""
 
 import math
 

@@ -25,7 +25,7 @@ Q_HIP, Q_KNEE = standing_pose(MODEL)
 
 
 def lqr_gain(q=(100.0, 10.0, 50.0, 5.0), r=0.05):
-    """K of the LIPFM (DESIGN.md 4.1) from the continuous Riccati equation, independently."""
+    """K of the LIPFM (paper Eqs. 3-4) from the continuous Riccati equation, independently."""
     w2 = PARAMS.omega ** 2
     a = np.array([[0, 1, 0, 0], [w2, 0, 0, 0], [0, 0, 0, 1], [0, 0, 0, 0]], dtype=float)
     b = np.array([[0.0], [-1.0 / (PARAMS.mass * PARAMS.com_height)], [0.0],
@@ -332,7 +332,7 @@ def run_sim(seconds, reset=None, impulse=None, dropout=None):
 
 
 def recovered_at(log):
-    """First time from which the DESIGN.md 6 recovery test holds on the ground truth."""
+    """First time from which the recovery test holds on the ground truth."""
     since = None
     for t, _, _, truth, _ in log:
         s = PARAMS.omega * (truth.com_position_world[0] - truth.foot_position_world[0]) \
@@ -395,7 +395,7 @@ def test_sim_sensor_dropout_safe_command_keeps_the_robot_up():
     assert abs(log[-1][3].com_position_world[2] - MODEL.com_height) < 1e-3
 
 
-# Controller selection (issue 6) -----------------------------------------------------------
+# Controller selection --------------------------------------------------------------------
 
 def test_unknown_controller_is_rejected_by_name():
     with pytest.raises(ValueError, match="controller must be one of .*got 'fuzzy'"):

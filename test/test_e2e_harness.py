@@ -7,7 +7,7 @@ runs on the other core) and, in this process on ONE executor, the composed
 reflex (``ReflexNode``) and a recorder; it lets the reflex hold the robot
 standing, then sets the scenario as the bridge's reset perturbation (its
 parameter service) and calls ``/sim_bridge/reset``:
-the robot is in the pushed state at once (DESIGN.md 6).  ``use_sim_time``
+the robot is in the pushed state at once.  ``use_sim_time``
 puts the reflex on the bridge's ``/clock`` (it costs a callback per step and
 node, so only some episodes use it).  It records, over
 DDS, the effort commands, the disturbance, the plan and the ground truth, and
@@ -47,7 +47,7 @@ RELIABLE = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-#: DESIGN.md 6, the paper's section 5 scenarios (reset perturbations of the bridge).
+#: The paper's section 5 scenarios (reset perturbations of the bridge).
 SCENARIOS = {
     'STB': {'initial_x': 0.005, 'initial_x_dot': 0.2},
     'ATB': {'initial_theta': 0.75},

@@ -5,9 +5,9 @@ End to end: the paper's scenarios through the graph, three controllers.
 (``test_e2e_harness``).  Every paper push (STB, ATB pitch 0.75 rad, UTB) must
 be recovered by the default closed-loop reflex (``controller: closed_loop``),
 and on the UTB push it must recover faster than the tuned LQR alone (no-ROS,
-docs/control.md: 1.80 s vs 2.61 s).  The baselines of issue 5 run too and
+docs/control.md: 1.80 s vs 2.61 s).  The baselines run too and
 are reported in the printed table: the paper's open-loop primitive + LQR
-(``controller: open_loop``; it may fall, DESIGN.md 5.1: reported, not
+(``controller: open_loop``; it may fall, docs/reproduction.md: reported, not
 asserted) and the LQR alone (``controller: lqr``).  For every run the checks
 of what the reflex must do (``test_e2e_checks``) are asserted.
 

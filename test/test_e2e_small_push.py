@@ -2,8 +2,9 @@
 End to end: a small push (S0 <= 0.15 Phi) must be recovered, on sim time.
 
 The reflex runs with ``use_sim_time`` on the bridge's ``/clock``; with the
-default closed-loop reflex the robot must stand again (DESIGN.md 6 criterion on the
-ground truth) and the reflex must have done what it is specified to do.
+default closed-loop reflex the robot must stand again (the recovery test of
+``hip_reflex.eval.recovery`` on the ground truth) and the reflex must have
+done what it is specified to do.
 """
 
 import pytest

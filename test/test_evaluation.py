@@ -1,7 +1,7 @@
 """
-Closed-loop reflex on the simulated SEA biped without ROS (issue 6): one episode per case.
+Closed-loop reflex on the simulated SEA biped without ROS: one episode per case.
 
-Recovery is the DESIGN.md 6 test on the ground truth; no timing assertions
+Recovery is the test of ``hip_reflex.eval.recovery`` on the ground truth; no timing assertions
 (simulated time only).
 """
 

@@ -1,5 +1,5 @@
 """
-Bad effort commands to sim_bridge over DDS, property-based (issue 8 item 2).
+Bad effort commands to sim_bridge over DDS, property-based.
 
 The bridge runs in lockstep in this process (``test_bridge_node.Harness``: a
 probe node and the bridge in a background executor).  After one good

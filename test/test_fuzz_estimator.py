@@ -1,5 +1,5 @@
 """
-Property-based fuzzing of the ROS-free estimator (issue 8 item 1).
+Property-based fuzzing of the ROS-free estimator.
 
 Each bad sample is a valid sample with exactly one defect, so the expected
 rejection reason is known independently of the estimator: NaN and inf,

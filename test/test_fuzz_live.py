@@ -1,5 +1,5 @@
 """
-Garbage interleaved into a live sim_bridge stream while reflex_node holds the robot (issue 8).
+Garbage interleaved into a live sim_bridge stream while reflex_node holds the robot.
 
 ``sim_bridge`` runs as a subprocess in lockstep (it steps once the command
 of its last state arrived, or after ``lockstep_timeout``); ``reflex_node``

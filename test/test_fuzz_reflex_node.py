@@ -1,5 +1,5 @@
 """
-Property-based fuzzing of the composed ``reflex_node`` over real DDS (issue 8 items 1-2).
+Property-based fuzzing of the composed ``reflex_node`` over real DDS.
 
 A feeder node (``test_nodes_harness.Harness``) publishes malformed
 ``/joint_states`` and ``/imu/data`` between good ticks of a standing robot:

@@ -21,8 +21,8 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 PREFIX = REPO / 'install' / 'hip_reflex'
 SHARE = PREFIX / 'share' / 'hip_reflex'
-# DESIGN.md 3.1: the executables of the package.
-DESIGN_EXECUTABLES = {
+# The executables of the package (docs/interfaces.md, docs/architecture.md).
+EXECUTABLES = {
     'reflex_node', 'disturbance_classifier', 'primitive_generator', 'lqr_fallback',
     'sim_bridge',
 }
@@ -81,8 +81,8 @@ def test_share_holds_package_xml_config_and_launch():
 
 def test_every_executable_is_installed_with_run_bit():
     scripts = console_scripts()
-    unknown = set(scripts) - DESIGN_EXECUTABLES - {'push_demo', 'identify_model'}
-    assert not unknown, f'executables not in DESIGN.md 3.1: {sorted(unknown)}'
+    unknown = set(scripts) - EXECUTABLES - {'push_demo', 'identify_model'}
+    assert not unknown, f'unknown executables: {sorted(unknown)}'
     for name in scripts:
         exe = PREFIX / 'lib' / 'hip_reflex' / name
         assert exe.is_file(), f'{name}: not installed at {exe}'

@@ -1,4 +1,4 @@
-"""Tests of limits and the solver's pitch and friction limits (DESIGN.md 4.4)."""
+"""Tests of limits and the solver's pitch and friction limits."""
 
 from hip_reflex import (friction_peak, LipfmParams, pitch_peak, Primitive, propagate,
                         solve_primitive, UnrecoverableDisturbance)

@@ -6,7 +6,7 @@ robot (joint angles from the leg kinematics, conventions.md) and records the
 effort commands, the disturbance, the plan and the diagnostics.  Expected
 values are computed independently here: the static knee torque from the
 shank's moment balance, the LQR gain from scipy's Riccati solver, the STB
-duration from the closed form of DESIGN.md 4.2 with a root finder, the
+duration from the closed form (Eq. 17 corrected) with a root finder, the
 per-tick mean torque from the plan's switching times.
 """
 
@@ -80,7 +80,7 @@ def lipfm_numbers(model):
 
 
 def lqr_gain(model, q, r):
-    """Continuous LQR gain of the LIPFM (DESIGN.md 4.1), independently of the package."""
+    """Continuous LQR gain of the LIPFM (paper Eqs. 3-4), independently of the package."""
     mass, z0, omega, _, inertia = lipfm_numbers(model)
     a = np.array([[0, 1, 0, 0], [omega ** 2, 0, 0, 0], [0, 0, 0, 1], [0, 0, 0, 0]], float)
     b = np.array([[0.0], [-1.0 / (mass * z0)], [0.0], [1.0 / inertia]])
@@ -164,7 +164,7 @@ def test_stb_push_planned_and_commanded_in_the_same_tick_then_lqr(rig):
     mass, z0, omega, phi, _ = lipfm_numbers(model)
     for k in range(5):
         h.tick(k * DT)
-    push = {'x': 0.005, 'x_dot': 0.2}  # DESIGN.md 6, STB
+    push = {'x': 0.005, 'x_dot': 0.2}  # the paper's STB push
     t0 = 5 * DT
     out = h.tick(t0, **push)
     assert len(out) == 1
@@ -184,7 +184,7 @@ def test_stb_push_planned_and_commanded_in_the_same_tick_then_lqr(rig):
     assert v['sign [+1/-1]'] == 1
     assert v['recoverable [1/0]'] == 1
     assert v['margin [1-|S0|/Phi]'] == pytest.approx(1 - s0 / phi, rel=1e-9)
-    # The plan: STB a = 1/4, b = 3/4, T from S(T) = 0 (DESIGN.md 4.2, Eq. 17 corrected).
+    # The plan: STB a = 1/4, b = 3/4, T from S(T) = 0 (Eq. 17 corrected, docs/paper_notes.md).
     e = math.exp
     t_stb = brentq(lambda t: s0 * e(omega * t) - phi * (
         e(omega * t) - 2 * e(0.75 * omega * t) + 2 * e(0.25 * omega * t) - 1), 1e-3, 5.0,

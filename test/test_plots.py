@@ -65,7 +65,7 @@ def test_exact_stb_primitive_ends_on_the_stable_orbit_with_the_trunk_upright():
     episode, primitive = stb_episode()
     m = measure(episode)
     assert m.peak_tau == pytest.approx(PARAMS.tau_max)
-    # Peak pitch of the STB (a = 1/4, b = 3/4) at T/2: sigma T^2 / 16 from DESIGN.md 4.2.
+    # Peak pitch of the STB (a = 1/4, b = 3/4) at T/2: sigma T^2 / 16.
     assert m.peak_theta == pytest.approx(PARAMS.sigma * primitive.T ** 2 / 16.0, rel=1e-3)
     end = propagate((0.005, 0.2, 0.0, 0.0), PARAMS, primitive, primitive.T)
     assert abs(stable_offset(end, PARAMS)) < 1e-9

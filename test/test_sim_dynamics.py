@@ -1,5 +1,5 @@
 """
-Dynamics of the simulated biped against the LIPFM (DESIGN.md 4.1-4.3).
+Dynamics of the simulated biped against the LIPFM (paper Eqs. 3-4).
 
 * zero hip torque after a small impulse: the robot falls (unstable stance);
 * a test-local LQR on (x, x_dot, theta, theta_dot) keeps it up;
@@ -9,7 +9,7 @@ Dynamics of the simulated biped against the LIPFM (DESIGN.md 4.1-4.3).
 
 The knee height hold is H4's ``hip_reflex.model.virtual_leg.joint_efforts``; the hip
 torque is H1's ``hip_reflex.planning.solver.solve_primitive`` (STB, UTB). The reference
-trajectory is a test-local closed form (cosh/sinh, DESIGN.md 4.3), and the STB
+trajectory is a test-local closed form (cosh/sinh), and the STB
 duration is cross-checked against a local bracketed root of S(T) = 0.
 """
 
@@ -58,7 +58,7 @@ def efforts(model, obs, tau):
 
 
 class Lipfm:
-    """Closed-form LIPFM with piecewise-constant torque (test-local, DESIGN 4.3)."""
+    """Closed-form LIPFM with piecewise-constant torque (test-local)."""
 
     def __init__(self, cfg: SimConfig):
         self.m = cfg.total_mass

@@ -15,7 +15,7 @@ from test_lipfm_ivp import integrate_ivp
 
 # Fig. 3 / Fig. 5 parameters of the paper (J = 0.8 from Fig. 5's caption).
 PAPER = LipfmParams(mass=10.0, com_height=0.4, inertia=0.8, tau_max=20.0, gravity=9.8)
-# The simulated biped of DESIGN.md section 5 (trunk + legs).
+# The simulated biped of docs/simulation.md (trunk + legs).
 ROBOT = LipfmParams(mass=21.8, com_height=0.4, inertia=1.6, tau_max=20.0, gravity=9.81)
 
 EXACT = 1e-9

@@ -1,5 +1,5 @@
 """
-Default model and LQR of the closed-loop reflex (issue 6 items 1 and 5).
+Default model and LQR of the closed-loop reflex: identified model, tuned LQR.
 
 * :data:`IDENTIFIED` holds the effective LIPFM parameters of the simulated SEA
   biped identified by :mod:`hip_reflex.estimation.identification` (``scripts/identify_sim.py``;
@@ -41,7 +41,7 @@ TUNED_R = 1.0
 
 def model_matrices(params):
     """
-    Return ``(A, B)`` of the LIPFM ``s_dot = A s + B tau`` (DESIGN.md 4.1, paper Eqs. 3-4).
+    Return ``(A, B)`` of the LIPFM ``s_dot = A s + B tau`` (paper Eqs. 3-4).
 
     ``s = (x, x_dot, theta, theta_dot)``; ``x_ddot = omega^2 x - tau / (m z0)``,
     ``theta_ddot = tau / J``.

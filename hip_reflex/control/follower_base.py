@@ -153,7 +153,7 @@ class _Follower:
         full braking from now on, after the actuator delay, stops it beyond
         ``pitch_guard`` (``|theta| + |theta_dot| delta + theta_dot^2 / (2
         0.95 sigma)``, 5 % margin on ``sigma = tau_max / J``), brake fully
-        (DESIGN.md 4.4: the pitch limit, not ``|S0| < Phi``, bounds recovery).
+        (:mod:`hip_reflex.planning.limits`: the pitch limit, not ``|S0| < Phi``, bounds recovery).
         """
         guard = self._cfg.pitch_guard
         theta, rate = s[2], s[3]

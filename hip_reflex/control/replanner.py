@@ -1,13 +1,13 @@
 """
-Closed-loop primitives (issue 6 items 2-4): re-planning and tracking, ROS-free.
+Closed-loop primitives: re-planning and tracking, ROS-free.
 
 The paper's primitives are open loop; on the simulated biped the LIPFM
 mismatch (leg masses, rolling foot, SEA lag) grows like ``e^{omega t}`` and
-the open-loop STB falls on the paper's push (DESIGN.md 5.1).  Two closed-loop
+the open-loop STB falls on the paper's push (docs/reproduction.md).  Two closed-loop
 followers of a primitive, both ticked at the control rate by
 :class:`hip_reflex.control.commander.Commander`:
 
-:class:`ReplanningFollower` (``controller='closed_loop'``)
+:class:`ReplanningFollower` (``controller='replan'``)
     Plans with the torque budget ``kappa tau_max`` (headroom) and re-solves
     from the measured state every ``replan_period`` and right after each
     switching time.  While the running plan is in its first segment the
@@ -17,7 +17,7 @@ followers of a primitive, both ticked at the control rate by
     directly with the torque level free (:mod:`hip_reflex.planning.remainder`), which
     keeps the plan continuous at the feasibility boundaries ``a ~ 0``,
     ``b ~ 1``.
-:class:`TrackingFollower` (``controller='tracking'``)
+:class:`TrackingFollower` (``controller='closed_loop'``, the default, or ``'tracking'``)
     Tracks the nominal LIPFM trajectory of the primitive planned at the push
     (closed form, :func:`hip_reflex.model.lipfm.propagate`) with the LQR on the
     deviation, ``tau = tau_nom(t) - K (s - s_nom(t))``: the LIPFM is linear,

@@ -1,5 +1,5 @@
 """
-The re-planning follower (``controller='closed_loop'``): re-solve from the measured state.
+The re-planning follower (``controller='replan'``): re-solve from the measured state.
 
 A fresh three-segment primitive in the first segment, the two- and
 one-segment remainders (:mod:`hip_reflex.planning.remainder`) past the
@@ -18,7 +18,7 @@ __all__ = ['ReplanningFollower']
 
 class ReplanningFollower(_Follower):
     """
-    Re-plan the primitive from the measured state (issue 6 item 2).
+    Re-plan the primitive from the measured state.
 
     Parameters
     ----------

@@ -1,5 +1,5 @@
 """
-The tracking follower (``controller='tracking'``): the nominal trajectory plus LQR feedback.
+The tracking follower (``controller='closed_loop'``, ``'tracking'``): nominal plus LQR feedback.
 
 The nominal is the exact LIPFM state under the primitive planned at the
 push, advanced in closed form; the LQR acts on the deviation from it, with
@@ -18,7 +18,7 @@ __all__ = ['TrackingFollower']
 
 class TrackingFollower(_Follower):
     """
-    Track the nominal primitive trajectory with LQR feedback on the deviation (item 3).
+    Track the nominal primitive trajectory with LQR feedback on the deviation.
 
     ``tau = tau_nom(t + delta) - K (s - s_nom(t))``, clipped to ``tau_max``;
     ``s_nom`` is the exact LIPFM state under the primitive planned at the push

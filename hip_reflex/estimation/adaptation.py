@@ -1,7 +1,7 @@
 """
-Online identification of the LIPFM torque gains (issue 8: robustness to model error).
+Online identification of the LIPFM torque gains (robustness to model error).
 
-The LIPFM (paper Eqs. 3-4, DESIGN.md 4.1) is driven by the hip torque through
+The LIPFM (paper Eqs. 3-4) is driven by the hip torque through
 two gains::
 
     x_ddot     = omega^2 x - a tau,     a = 1 / (m z0)   [1 / (kg m)]

@@ -1,5 +1,5 @@
 """
-Push detection with hysteresis (issue 5 item 2), ROS-free.
+Push detection with hysteresis, ROS-free.
 
 :class:`PushDetector` watches the estimated state and emits one
 :class:`DisturbanceEvent` per push:
@@ -69,8 +69,9 @@ class DetectorConfig:
         sensor noise level) is classified as STB, case 2 or 7.  The commander
         still plans from the exact measured state.
 
-    Defaults: the clear thresholds are the "recovered" test of DESIGN.md 6;
-    the classification tolerances equal the clear thresholds.
+    Defaults: the clear thresholds are the recovery test of
+    :mod:`hip_reflex.eval.recovery`; the classification tolerances equal the
+    clear thresholds.
 
     """
 

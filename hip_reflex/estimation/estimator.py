@@ -1,5 +1,5 @@
 """
-LIPFM state from joint and IMU samples (DESIGN.md 4.5, issue 5 item 1).
+LIPFM state from joint and IMU samples (docs/estimation.md, docs/conventions.md).
 
 ROS-free: the node converts ``sensor_msgs/JointState`` into
 :class:`JointSample` and ``sensor_msgs/Imu`` into :class:`ImuSample` and

@@ -1,9 +1,9 @@
 """
-Least-squares identification of the effective LIPFM (issue 6 item 1), ROS-free.
+Least-squares identification of the effective LIPFM, ROS-free.
 
 From logged arrays ``t, x, x_dot, theta, theta_dot`` (the estimator's output)
 and the hip torque ``tau`` on the trunk (commanded or measured), fit the model
-of DESIGN.md 4.1 with a CoM offset and a torque delay::
+of paper Eqs. 3-4 with a CoM offset and a torque delay::
 
     x_ddot(t)     = omega^2 (x(t) - x_off) - g_tau tau(t - delay)
     theta_ddot(t) = tau(t - delay) / J + theta_bias

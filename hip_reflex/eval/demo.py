@@ -1,7 +1,7 @@
 """
 ``push_demo`` (and ``make demo``): the paper's push experiments through the ROS graph.
 
-For each scenario of DESIGN.md 6 (STB push, ATB trunk pitch, UTB push) and
+For each of the paper's section 5 scenarios (STB push, ATB trunk pitch, UTB push) and
 each controller (closed-loop reflex, the paper's open-loop primitive + LQR,
 the tuned LQR alone, and the Pratt single bang on the STB push; the table is
 :mod:`hip_reflex.eval.scenarios`), it runs ``sim_bridge`` in lockstep and

@@ -1,12 +1,12 @@
 """
-Closed-loop episodes without ROS (issue 6): plant + estimator + detector + commander.
+Closed-loop episodes without ROS: plant + estimator + detector + commander.
 
 :func:`run_episode` resets the simulated SEA biped (:class:`sim_bridge.plant.BipedPlant`)
 to a scenario's perturbed state (the push at ``t = 0``), optionally applies a
 second push, and runs the controller at 1 kHz exactly as the reflex node does
 (estimator from noisy joint and IMU readings, push detector, one commander
 tick per physics step).  It returns the time series and the recovery metrics
-of DESIGN.md 6 on the ground truth: recovered when ``|S| < 0.01 m/s``,
+of :mod:`hip_reflex.eval.recovery` on the ground truth: recovered when ``|S| < 0.01 m/s``,
 ``|theta| < 0.01 rad`` and ``|theta_dot| < 0.05 rad/s`` from then on;
 recovery time from the push to that moment.
 
@@ -52,7 +52,7 @@ class Scenario:
     theta_dot: float = 0.0  # [rad/s]
 
 
-#: The paper's scenarios (DESIGN.md 6).
+#: The paper's section 5 scenarios (the state right after the push).
 PAPER_SCENARIOS = {
     'STB': Scenario('STB', x=0.005, x_dot=0.2),
     'ATB': Scenario('ATB', theta=0.75),

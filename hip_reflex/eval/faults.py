@@ -1,5 +1,5 @@
 """
-Fault injection for the robustness Monte Carlo (issue 8 item 3), ROS-free.
+Fault injection for the robustness Monte Carlo (docs/robustness.md), ROS-free.
 
 Two kinds of faults, both drawn from a seeded :class:`numpy.random.Generator`:
 

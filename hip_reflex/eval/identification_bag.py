@@ -1,8 +1,8 @@
 """
-MCAP front end of the LIPFM identification (issue 6 item 1), ROS-free.
+MCAP front end of the LIPFM identification, ROS-free.
 
 A user records their robot standing under the LQR with an excitation (joint
-states, IMU, effort commands: the package's topics, DESIGN.md 3.2) into an
+states, IMU, effort commands: the package's topics, docs/interfaces.md) into an
 MCAP bag (:class:`hip_reflex.eval.bag.BagWriter`, or ``ros2 bag record -s mcap``);
 :func:`arrays_from_bag` replays the joint and IMU samples through the
 package's :class:`hip_reflex.estimation.estimator.Estimator` in stamp order and pairs

@@ -8,7 +8,7 @@ can be mailed or opened anywhere on its own.
 
 Per episode (scenario x controller) the table gives the disturbance, its
 Table 1 case and primitive kind, T, a, b, the outcome and recovery time
-(DESIGN.md 6), the peak hip torque, the peak trunk pitch, the final errors
+(:mod:`hip_reflex.eval.recovery`), the peak hip torque, the peak trunk pitch, the final errors
 and the solver time.
 """
 
@@ -94,7 +94,7 @@ def build_blocks(episodes: Sequence[Episode], scenario_images: dict,
     blocks = [Block('h1', 'hip_reflex push-recovery demo')]
     blocks += [Block('p', text) for text in preamble]
     blocks.append(Block('p', 'Recovered: |S| < 0.01 m/s, |theta| < 0.01 rad and '
-                        '|theta_dot| < 0.05 rad/s from then on (ground truth, DESIGN.md 6); '
+                        '|theta_dot| < 0.05 rad/s from then on (ground truth); '
                         'recovery time from the push.'))
     blocks.append(Block('h2', 'Summary'))
     blocks.append(Block('table', (HEADER, [episode_row(e) for e in episodes])))

@@ -1,5 +1,5 @@
 """
-The demo's scenarios and controllers as data (DESIGN.md 6), ROS-free.
+The demo's scenarios and controllers as data, ROS-free.
 
 Scenarios are the paper's section 5 pushes, applied as the state right after
 the push (the bridge's reset perturbation).  A controller is a set of
@@ -84,7 +84,7 @@ SCENARIOS: Dict[str, Scenario] = {s.key: s for s in (
 )}
 
 CONTROLLERS: Dict[str, Controller] = {c.key: c for c in (
-    Controller('closed_loop', 'closed-loop reflex (re-planning primitive + LQR)',
+    Controller('closed_loop', 'closed-loop reflex (tracked primitive + LQR)',
                (Variant({'controller': 'closed_loop'}),)),
     Controller('primitive_lqr', "paper's open-loop primitive + LQR",
                (Variant({'controller': 'open_loop'}),

@@ -1,7 +1,7 @@
 """
 The linear inverted pendulum plus flywheel model (LIPFM), paper section 3.
 
-Model (DESIGN.md 4.1, paper Eqs. 3-4), hip torque ``tau`` [N m] on the trunk::
+Model (paper Eqs. 3-4, docs/paper_notes.md), hip torque ``tau`` [N m] on the trunk::
 
     x_ddot = omega**2 * x - tau / (m * z0)        omega = sqrt(g / z0)
     theta_ddot = tau / J
@@ -255,7 +255,7 @@ def _advance(s, params, tau, dt):
 
 def propagate(state, params, primitive, t):
     """
-    Exact LIPFM state at time ``t`` under a primitive's torque (DESIGN.md 4.3).
+    Exact LIPFM state at time ``t`` under a primitive's torque.
 
     The torque is piecewise constant (``primitive.segments()``), and zero after
     ``primitive.T``; each piece is integrated in closed form

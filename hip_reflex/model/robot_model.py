@@ -1,5 +1,5 @@
 """
-The planar 4-DoF biped as the reflex sees it (DESIGN.md section 5).
+The planar 4-DoF biped as the reflex sees it (docs/simulation.md).
 
 One frozen dataclass, :class:`RobotModel`, holds the masses, lengths, limits
 and joint names shared by the estimator, the virtual-leg height hold and the
@@ -129,7 +129,7 @@ class RobotModel:
 
     def lipfm_params(self):
         """
-        Return the LIPFM parameters of this robot (DESIGN.md 4.1).
+        Return the LIPFM parameters of this robot (docs/paper_notes.md).
 
         mass = whole robot, com_height = z0, inertia = trunk pitch inertia,
         tau_max = total hip torque limit.

@@ -1,5 +1,5 @@
 """
-Knee height hold and joint-effort assembly (paper Eqs. 1-2, DESIGN.md 4.5).
+Knee height hold and joint-effort assembly (paper Eqs. 1-2; docs/estimation.md).
 
 Given the total hip torque on the trunk ``tau`` [N m] (from the primitive or
 the LQR) and the measured state, return the four joint efforts in

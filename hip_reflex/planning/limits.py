@@ -1,5 +1,5 @@
 """
-Constraints along a primitive beyond the paper (DESIGN.md 4.4), computed analytically.
+Constraints along a primitive beyond the paper (pitch, friction), computed analytically.
 
 - Trunk pitch: on each constant-torque piece ``theta(t)`` is a quadratic, so
   its peak ``|theta|`` is at a piece end or at the vertex ``theta_dot = 0``.

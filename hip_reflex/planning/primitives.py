@@ -1,5 +1,5 @@
 """
-The bang-bang-bang hip-torque primitive (paper Eqs. 9, 14, 18, 32; DESIGN.md 4.2).
+The bang-bang-bang hip-torque primitive (paper Eqs. 9, 14, 18, 32; docs/paper_notes.md).
 
 ::
 

@@ -1,5 +1,5 @@
 """
-Remainders of a running bang-bang-bang primitive, solved directly (issue 6 item 2).
+Remainders of a running bang-bang-bang primitive, solved directly (for re-planning).
 
 A primitive ``(sign, T, a, b)`` that has passed ``aT`` has two segments left:
 ``-sign u`` for ``d2``, then ``+sign u`` for ``d3``; past ``bT`` one segment

@@ -2,7 +2,7 @@
 Solve the hip-torque primitive that restores balance and posture (paper section 4).
 
 For a sign ``sgn`` and duration ``T``, the bang-bang-bang primitive
-(:mod:`hip_reflex.planning.primitives`) leaves (DESIGN.md 4.2, paper Eqs. 17, 19, 34)::
+(:mod:`hip_reflex.planning.primitives`) leaves (paper Eqs. 17, 19, 34; docs/paper_notes.md)::
 
     S(T) e^{-omega T} = S0 - sgn Phi g(T),
     g(T) = 1 - 2 e^{-omega a T} + 2 e^{-omega b T} - e^{-omega T}

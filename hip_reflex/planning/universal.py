@@ -20,7 +20,7 @@ __all__ = ['solve_universal']
 
 def solve_universal(state, params, *, max_duration=None, n_scan=2000):
     """
-    Solve by the reference universal method (DESIGN.md 4.2): slow, assumption-free.
+    Solve by the reference universal method (docs/paper_notes.md): slow, assumption-free.
 
     For ``sgn`` in {+1, -1}: scan ``T`` on a fine grid of ``(0, T_max]``,
     keep the grid points where Eq. (20) gives ``0 <= a <= b <= 1`` (adding the
