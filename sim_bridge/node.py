@@ -1,7 +1,7 @@
 """
 The ``sim_bridge`` ROS 2 node: the PyBullet SEA biped as a ros2_control-like robot.
 
-Topics (defaults, all remappable; DESIGN.md 3.2):
+Topics (defaults, all remappable; docs/interfaces.md):
 
 =============================== ============================== =========================
 topic                           type                           direction

@@ -8,7 +8,7 @@ process group (found through the ament index, so the installed entry points
 are used; without an install, ``python -c`` on the same entry functions).
 The driver here (one rclpy node on its own executor):
 
-1. records every topic of DESIGN.md 3.2 and every topic the reflex nodes
+1. records every topic of docs/interfaces.md and every topic the reflex nodes
    publish (:class:`hip_reflex.eval.bag_recorder.BagRecorder`, sim-time stamps);
 2. waits until the reflex is commanding, checks through the parameter
    services that the controller variant is really what the node runs;
