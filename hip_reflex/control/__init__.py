@@ -2,9 +2,13 @@
 One torque per tick: the Commander, its followers and the LQR it hands over to.
 
 ``commander`` (the state machine that turns each estimate, and a detected
-push, into the tick's command), ``replanner`` (the closed-loop followers that
-track or re-solve a running primitive), ``lqr`` (the standing LQR, paper
-Eq. 39) and ``control_defaults`` (the deployed model and gains).  Depends on
-the layers below it; the ROS nodes (:mod:`hip_reflex.nodes`) are thin
-adapters around it.
+push, into the tick's command: ``command``, ``commander_config``) and its
+collaborators: ``sensor_guard`` (staleness), ``cold_start`` (the first push
+waits for the identification), ``model_gate`` (the identified model, trust in
+it, the re-designed gain), ``followers`` (controller name -> follower),
+``open_loop`` (the paper's primitive played by the clock), ``orbit_tail`` and
+``efforts``; ``replanner`` (the closed-loop followers that track or re-solve a
+running primitive), ``lqr`` (the standing LQR, paper Eq. 39) and
+``control_defaults`` (the deployed model and gains).  Depends on the layers
+below it; the ROS nodes (:mod:`hip_reflex.nodes`) are thin adapters around it.
 """
