@@ -21,6 +21,10 @@ class Mode(str, enum.Enum):
     STALE = 'STALE'
 
 
+#: The modes in which a push's follower or best effort, not the standing LQR, commands.
+COMMANDING = (Mode.PRIMITIVE, Mode.UNRECOVERABLE)
+
+
 @dataclass(frozen=True)
 class Command:
     """
