@@ -31,9 +31,9 @@ import math
 import multiprocessing
 import time
 
-from hip_reflex.control.control_defaults import IDENTIFIED
+from hip_reflex.control.control_defaults import IDENTIFIED, THETA_MAX
 from hip_reflex.errors import UnrecoverableDisturbance
-from hip_reflex.eval.evaluation import controller_config, DEFAULT_THETA_MAX, run_episode, Scenario
+from hip_reflex.eval.evaluation import controller_config, Push, run_episode
 from hip_reflex.planning.solver import solve_primitive
 from machine import cpu_model
 
@@ -44,7 +44,6 @@ PUSHES = ('x_dot', 'theta_dot')
 DURATION = 4.0  # [s]
 HOLD = 0.5  # [s] recovered for this long ends the episode
 #: Pitch limit of the model limit [rad] (the planner's; the plant falls at 1.4).
-THETA_MAX = DEFAULT_THETA_MAX
 #: Bisection steps of a search: (1/2)^7 < 1 % of the bracket.
 ITERATIONS = 7
 QUICK_ITERATIONS = 4
@@ -138,8 +137,8 @@ def _search(job):
     with BipedPlant(SimConfig(actuator_mode=actuator)) as plant:
         def recovered(size):
             x, x_dot, theta, theta_dot = _state(push, size)
-            r = run_episode(config, Scenario('push', x=x, x_dot=x_dot, theta=theta,
-                                             theta_dot=theta_dot),
+            r = run_episode(config, Push(dx=x, dx_dot=x_dot, pitch=theta,
+                                         dtheta_dot=theta_dot),
                             duration=DURATION, seed=None, plant=plant, record=False,
                             stop_on_recovery=HOLD)
             episodes.append((size, r.recovered))

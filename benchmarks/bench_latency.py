@@ -163,7 +163,7 @@ def expected_hip_effort(rate: float) -> float:
     """
     from hip_reflex.estimation.estimator import Estimator, ImuSample, JointSample
     from hip_reflex.model.leg_kinematics import standing_pose
-    from hip_reflex.nodes.commands import efforts_for
+    from hip_reflex.control.efforts import command_efforts
     from hip_reflex.nodes.lqr_node import lqr_config_from, LQR_SPECS, saturated_torque
     config = lqr_config_from({spec.name: spec.default for spec in LQR_SPECS})
     model = config.shared.model
@@ -173,7 +173,7 @@ def expected_hip_effort(rate: float) -> float:
                                   (-rate, 0.0, -rate, 0.0)))
     est.update_imu(ImuSample(1.0, (0.0, 0.0, 0.0, 1.0), (0.0, rate, 0.0)))
     tau = saturated_torque(config.gain, est.state, config.shared.lipfm.tau_max)
-    return efforts_for(model, tau, est.state, config.shared.height_gains)[0]
+    return command_efforts(model, tau, est.state, config.shared.height_gains)[0]
 
 
 def match_answers(pushes, times, values, expected, tolerance, window_ns=WINDOW_NS):

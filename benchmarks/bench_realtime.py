@@ -57,12 +57,12 @@ def capture_limits():
 
 def utb_limit(direction=(0.2, 0.5), iterations=7):
     """Return the largest scale s recovered for the push s * direction (no-ROS bisection)."""
-    from hip_reflex.eval.evaluation import controller_config, run_episode, Scenario
+    from hip_reflex.eval.evaluation import controller_config, Push, run_episode
     config = controller_config('closed_loop')
 
     def recovered(scale):
-        result = run_episode(config, Scenario('UTB ray', x_dot=scale * direction[0],
-                                              theta_dot=scale * direction[1]),
+        result = run_episode(config, Push(dx_dot=scale * direction[0],
+                                          dtheta_dot=scale * direction[1]),
                              duration=5.0, record=False, stop_on_recovery=0.5)
         return not result.fallen and result.recovery_time is not None
     low, high = 0.0, 3.0

@@ -21,7 +21,7 @@ import argparse
 import json
 import math
 
-from hip_reflex.eval.evaluation import controller_config, PAPER_SCENARIOS, run_episode, Scenario
+from hip_reflex.eval.evaluation import controller_config, PAPER_SCENARIOS, Push, run_episode
 from machine import cpu_model
 import numpy as np
 
@@ -48,14 +48,14 @@ def main():
             config = controller_config(controller)
             for name, scenario in PAPER_SCENARIOS.items():
                 times, falls = [], 0
-                running = args.stand > 0.0 and scenario.theta == 0.0 and scenario.x_dot != 0.0
+                running = args.stand > 0.0 and scenario.pitch == 0.0 and scenario.dx_dot != 0.0
                 for seed in range(args.first_seed, args.first_seed + args.seeds):
                     if running:
-                        r = run_episode(config, Scenario(f'{name} while standing'),
+                        r = run_episode(config, Push(),
                                         duration=args.stand + args.duration, seed=seed,
                                         plant=plant, record=False, stop_on_recovery=0.5,
-                                        second_push=(args.stand, scenario.x_dot,
-                                                     scenario.theta_dot))
+                                        second_push=(args.stand, scenario.dx_dot,
+                                                     scenario.dtheta_dot))
                         pushed_at = args.stand
                     else:
                         r = run_episode(config, scenario, duration=args.duration, seed=seed,

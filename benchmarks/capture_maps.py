@@ -24,9 +24,9 @@ import json
 import multiprocessing
 import time
 
-from hip_reflex.control.control_defaults import IDENTIFIED
+from hip_reflex.control.control_defaults import IDENTIFIED, THETA_MAX
 from hip_reflex.errors import UnrecoverableDisturbance
-from hip_reflex.eval.evaluation import controller_config, DEFAULT_THETA_MAX, run_episode, Scenario
+from hip_reflex.eval.evaluation import controller_config, Push, run_episode
 from hip_reflex.planning.solver import solve_primitive
 import numpy as np
 
@@ -49,7 +49,7 @@ def plane_state(plane, u, v):
 def model_recoverable(state):
     """Return whether the model primitive exists within the pitch limit."""
     try:
-        solve_primitive(state, IDENTIFIED, 'UTB', theta_max=DEFAULT_THETA_MAX)
+        solve_primitive(state, IDENTIFIED, 'UTB', theta_max=THETA_MAX)
     except UnrecoverableDisturbance:
         return False
     except ValueError:
@@ -68,8 +68,8 @@ def _episode(job):
         _PLANT = BipedPlant()
     x, x_dot, theta, theta_dot = plane_state(plane, u, v)
     try:
-        r = run_episode(controller_config(controller), Scenario('map', x, x_dot, theta,
-                                                                theta_dot),
+        r = run_episode(controller_config(controller),
+                        Push(dx=x, dx_dot=x_dot, pitch=theta, dtheta_dot=theta_dot),
                         duration=4.0, seed=0, plant=_PLANT, record=False,
                         stop_on_recovery=0.3)
         ok = r.recovered
@@ -92,7 +92,7 @@ def main():
     parser.add_argument('--json', default=None)
     args = parser.parse_args()
     start = time.time()
-    out = {'phi': PHI, 'theta_max': DEFAULT_THETA_MAX, 'planes': {}}
+    out = {'phi': PHI, 'theta_max': THETA_MAX, 'planes': {}}
     jobs = []
     grids = {}
     for plane, ((u0, u1), (v0, v1)) in PLANES.items():
@@ -175,7 +175,7 @@ def plot(out, grids, path):
             ax.set_title(f'{controller}: area {info["sim"][controller]["area"]:.3g} '
                          f'(model {info["model_area"]:.3g})', fontsize=9)
     axes[0, 0].legend(loc='lower left', fontsize=7)
-    fig.suptitle(f'Recoverable region: model with |theta| <= {DEFAULT_THETA_MAX} rad (shaded), '
+    fig.suptitle(f'Recoverable region: model with |theta| <= {THETA_MAX} rad (shaded), '
                  f'SEA simulation (markers); dashed |S0| = Phi = {PHI:.3f} m/s')
     fig.tight_layout()
     fig.savefig(path, dpi=90)

@@ -36,7 +36,7 @@ import multiprocessing
 import time
 
 from hip_reflex.estimation.adaptation import AdaptationConfig
-from hip_reflex.eval.evaluation import controller_config, run_episode, Scenario
+from hip_reflex.eval.evaluation import controller_config, Push, run_episode
 from hip_reflex.eval.faults import FaultConfig, FaultyPlant, NO_FAULTS
 from machine import cpu_model
 import numpy as np
@@ -77,7 +77,7 @@ def config_of(key):
 def episode(controller, x_dot, seed, faults):
     """Return ``(recovered, fallen, recovery_time, draw)`` of one faulty episode."""
     with FaultyPlant(faults, np.random.default_rng(seed)) as plant:
-        r = run_episode(config_of(controller), Scenario('push', x_dot=x_dot),
+        r = run_episode(config_of(controller), Push(dx_dot=x_dot),
                         duration=DURATION, seed=None, plant=plant, record=False,
                         stop_on_recovery=HOLD)
         t = None if r.recovery_time is None else r.recovery_time + plant.delay

@@ -1,23 +1,45 @@
 """
-Exceptions of the reflex mathematics.
+The exceptions of hip_reflex: bad input versus control outcomes.
 
-Every exception subclasses :class:`ValueError`, so a caller that only wants
-to know "was the input acceptable" can catch that; the subclasses say why.
+Two kinds, under one base :class:`HipReflexError`:
+
+- :class:`InvalidInput` (also a :class:`ValueError`): something the caller
+  passed is wrong: a parameter, a state, a message, a file, a setting.  The
+  message names the value.  Every module's own input errors subclass it
+  (``InvalidParameter``, ``InvalidState``, ``InvalidRobotModel``,
+  ``ParameterRejected``, ``BagError``, ...).
+- :class:`ControlOutcome`: a normal result of control that the caller must
+  handle, not a bug and not bad input; :class:`UnrecoverableDisturbance`
+  (no primitive restores this push: a step is needed).  It is *not* a
+  ``ValueError``, so ``except ValueError`` never swallows it.
 
 """
 
-__all__ = ['InvalidParameter', 'InvalidState', 'UnrecoverableDisturbance']
+__all__ = ['ControlOutcome', 'HipReflexError', 'InvalidInput', 'InvalidParameter',
+           'InvalidState', 'UnrecoverableDisturbance']
 
 
-class InvalidParameter(ValueError):
+class HipReflexError(Exception):
+    """Base of every exception hip_reflex raises on purpose."""
+
+
+class InvalidInput(HipReflexError, ValueError):
+    """Bad input: a value the caller passed is malformed, non-finite or out of range."""
+
+
+class InvalidParameter(InvalidInput):
     """A model or solver parameter is missing, non-finite, out of range or of the wrong type."""
 
 
-class InvalidState(ValueError):
+class InvalidState(InvalidInput):
     """A LIPFM state (or an array of states) is non-finite or malformed."""
 
 
-class UnrecoverableDisturbance(ValueError):
+class ControlOutcome(HipReflexError):
+    """A normal outcome of control that the caller handles (not bad input, not a bug)."""
+
+
+class UnrecoverableDisturbance(ControlOutcome):
     """
     No admissible hip-torque primitive restores balance and posture.
 

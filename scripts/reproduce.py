@@ -344,17 +344,17 @@ def robot_predictions():
     models = {'nominal': RobotModel().lipfm_params(), 'identified': IDENTIFIED}
     rows = {}
     for name, sc in PAPER_SCENARIOS.items():
-        state = (sc.x, sc.x_dot, sc.theta, sc.theta_dot)
+        state = (sc.dx, sc.dx_dot, sc.pitch, sc.dtheta_dot)
         rows[name] = {label: solve(state, p) for label, p in models.items()}
     return rows, models
 
 
 def _episode(result, scenario_name, label, omega, plan=None):
-    from hip_reflex.eval.episode import Episode, Push
+    from hip_reflex.eval.episode import Episode
     from hip_reflex.eval.evaluation import PAPER_SCENARIOS
     sc = PAPER_SCENARIOS[scenario_name]
     ep = Episode(scenario=scenario_name, controller=COLOUR_KEY[label],
-                 push=Push(dx=sc.x, dx_dot=sc.x_dot, dtheta_dot=sc.theta_dot, pitch=sc.theta),
+                 push=sc,
                  omega=omega, plan=plan, fell=result.fallen)
     tr = result.truth
     ep.set_truth(result.time, tr[:, 0], tr[:, 1], tr[:, 2], tr[:, 3], np.zeros(len(result.time)))

@@ -25,13 +25,14 @@ import re
 from typing import Any, Mapping, Optional, Tuple
 
 from sim_bridge.config import DEFAULT_JOINT_NAMES
+from sim_bridge.errors import InvalidSimInput
 
 DEFAULT_JOINTS = DEFAULT_JOINT_NAMES  # the robot's joints, in command order
 MODES = ('realtime', 'lockstep')
 JOINT_COUNT = 4
 
 
-class BridgeParameterError(ValueError):
+class BridgeParameterError(InvalidSimInput):
     """A bridge parameter value is invalid; the message names the parameter."""
 
 

@@ -19,9 +19,10 @@ import math
 from typing import Optional, Sequence
 
 import numpy as np
+from sim_bridge.errors import InvalidSimInput
 
 
-class CommandRejected(ValueError):
+class CommandRejected(InvalidSimInput):
     """An effort command was dropped; the message names the problem."""
 
 

@@ -10,11 +10,13 @@ import math
 from pathlib import Path
 from typing import Any, Mapping
 
+from sim_bridge.errors import InvalidSimInput
+
 ACTUATOR_MODES = ('sea', 'ideal')
 DEFAULT_JOINT_NAMES = ('left_hip', 'left_knee', 'right_hip', 'right_knee')
 
 
-class SimConfigError(ValueError):
+class SimConfigError(InvalidSimInput):
     """A simulation parameter is missing, unknown or out of range."""
 
 

@@ -15,12 +15,13 @@ import numpy as np
 from scipy.optimize import fsolve
 
 from sim_bridge.config import SimConfig
+from sim_bridge.errors import InvalidSimInput
 
 N_Q = 7
 LEGS = ((3, 4), (5, 6))  # indices of (hip, knee) of the left and right leg in q
 
 
-class KinematicsError(ValueError):
+class KinematicsError(InvalidSimInput):
     """No posture satisfies the requested CoM / foot / pitch constraints."""
 
 

@@ -7,8 +7,10 @@ sequences and scalars into plain floats for message fields.
 
 import math
 
+from sim_bridge.errors import InvalidSimInput
 
-class MessageConversionError(ValueError):
+
+class MessageConversionError(InvalidSimInput):
     """An observation or disturbance could not be converted; names the bad value."""
 
 

@@ -8,9 +8,10 @@ names it, before anything reaches PyBullet.
 import math
 
 import numpy as np
+from sim_bridge.errors import InvalidSimInput
 
 
-class PlantInputError(ValueError):
+class PlantInputError(InvalidSimInput):
     """A command or disturbance given to the plant is malformed."""
 
 

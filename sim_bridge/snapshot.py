@@ -10,9 +10,10 @@ from pathlib import Path
 from typing import Callable, List, Optional, Sequence
 
 import numpy as np
+from sim_bridge.errors import InvalidSimInput
 
 
-class SnapshotError(ValueError):
+class SnapshotError(InvalidSimInput):
     """Bad frames or strip parameters."""
 
 

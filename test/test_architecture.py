@@ -1,5 +1,5 @@
 """
-The layout's rules: layers, no import cycles, no heavy imports on the robot's path.
+The layout's rules: layers, no cycles, module size, a light entry point, a page that matches.
 
 The layers of ``hip_reflex`` (docs/architecture.md), lowest first: ``model``,
 ``estimation``, ``planning``, ``control``, ``nodes``; ``eval`` is tooling on
@@ -19,6 +19,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 #: Layers, lowest first; the top-level modules (errors, _checks, __init__) are shared.
 LAYERS = ('model', 'estimation', 'planning', 'control', 'nodes', 'eval')
+MAX_LINES = 450
 
 
 def _module_name(path: Path) -> str:
@@ -119,3 +120,23 @@ def test_the_architecture_page_lists_exactly_the_modules():
         assert listed[folder] == present, (
             f'{folder}: not on the page {sorted(present - listed[folder])}, '
             f'on the page but absent {sorted(listed[folder] - present)}')
+
+
+@pytest.mark.parametrize('package', ['hip_reflex', 'sim_bridge'])
+def test_no_module_over_the_size_limit(package):
+    long = {str(p.relative_to(REPO)): n for p in sorted((REPO / package).rglob('*.py'))
+            if (n := len(p.read_text().splitlines())) > MAX_LINES}
+    assert long == {}, f'modules over {MAX_LINES} lines: {long}'
+
+
+def test_the_project_cites_no_outside_design_document_and_no_issue_numbers():
+    """The design lives in docs/: no DESIGN.md, no "issue N" in the code, docs or README."""
+    pattern = re.compile(r'DESIGN\.md|\bDESIGN \d|\bissues? #?\d+', re.I)
+    hits = []
+    for folder in ('hip_reflex', 'sim_bridge', 'docs'):
+        for path in sorted((REPO / folder).rglob('*')):
+            if path.suffix in ('.py', '.md') and pattern.search(path.read_text()):
+                hits.append(str(path.relative_to(REPO)))
+    if pattern.search((REPO / 'README.md').read_text()):
+        hits.append('README.md')
+    assert hits == []

@@ -2,15 +2,14 @@
 
 import math
 
-from hip_reflex.control.commander import (Command, Commander, CommanderConfig, Mode,
-                                          primitive_average)
+from hip_reflex.control.commander import Command, Commander, CommanderConfig, Mode
 from hip_reflex.estimation.detector import PushDetector
 from hip_reflex.estimation.estimator import EstimatedState
 from hip_reflex.model.leg_kinematics import standing_pose
 from hip_reflex.model.lipfm import advance_constant_torque, LipfmState
 from hip_reflex.model.robot_model import RobotModel
 from hip_reflex.model.virtual_leg import HeightGains, joint_efforts
-from hip_reflex.planning.primitives import Primitive
+from hip_reflex.planning.primitives import mean_torque
 from hip_reflex.planning.solver import solve_primitive
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -88,15 +87,6 @@ def test_standing_is_saturated_lqr():
     assert big.tau == PARAMS.tau_max  # CoM ahead and moving forward: pitch forward (Eq. 3)
 
 
-def test_primitive_average_exact():
-    prim = Primitive('UTB', 1, 1.0, 0.2, 0.7, 10.0)
-    assert primitive_average(prim, 0.0, 0.1) == 10.0
-    assert primitive_average(prim, 0.15, 0.25) == pytest.approx(0.5 * 10 - 0.5 * 10)
-    assert primitive_average(prim, 0.0, 1.0) == pytest.approx(10 * (0.2 - 0.5 + 0.3))
-    assert primitive_average(prim, 0.95, 1.05) == pytest.approx(5.0)
-    assert primitive_average(prim, 2.0, 3.0) == 0.0
-
-
 def run_primitive_episode(push, steps, second_push=None, config=CONFIG):
     """Exact LIPFM closed through detector + commander, ZOH torque per tick."""
     det = PushDetector(PARAMS)
@@ -139,7 +129,7 @@ def test_paper_pushes_recover_on_the_exact_model(push):
     # While fully inside the primitive, the command is the primitive's torque.
     for k in range(start, end - 1):
         t0 = (k - start) * DT
-        assert commands[k].tau == pytest.approx(primitive_average(prim, t0, t0 + DT))
+        assert commands[k].tau == pytest.approx(mean_torque(prim, t0, t0 + DT))
     s_final = PARAMS.omega * final.x + final.x_dot
     assert abs(s_final) < 0.01 and abs(final.theta) < 0.01 and abs(final.theta_dot) < 0.05
 
@@ -152,7 +142,7 @@ def test_primitive_impulse_matches_plan():
     t_last = last.stamp - last.primitive_start
     lqr_part = (t_last + DT - prim.T) / DT
     impulse = sum(c.tau for c in active[:-1]) * DT
-    impulse += (1 - lqr_part) * primitive_average(prim, t_last, prim.T) * DT
+    impulse += (1 - lqr_part) * mean_torque(prim, t_last, prim.T) * DT
     planned = prim.sign * prim.tau_max * prim.T * (1 - 2 * (prim.b - prim.a))
     assert impulse == pytest.approx(planned, abs=1e-9)
 
@@ -465,4 +455,4 @@ def test_the_open_loop_primitive_is_averaged_over_the_measured_period():
         later = com.tick(t_push + k * period, est(t_push + k * period, x=0.005, x_dot=0.2))
     t0 = 10 * period
     assert com.tick_period == pytest.approx(period, rel=1e-9)
-    assert later.tau == pytest.approx(primitive_average(prim, t0, t0 + com.tick_period))
+    assert later.tau == pytest.approx(mean_torque(prim, t0, t0 + com.tick_period))

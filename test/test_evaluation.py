@@ -7,8 +7,8 @@ Recovery is the test of ``hip_reflex.eval.recovery`` on the ground truth; no tim
 
 from hip_reflex.control.control_defaults import IDENTIFIED
 from hip_reflex.estimation.adaptation import AdaptationConfig
-from hip_reflex.eval.evaluation import (controller_config, PAPER_SCENARIOS, recovery_time,
-                                        run_episode, Scenario)
+from hip_reflex.eval.evaluation import (controller_config, PAPER_SCENARIOS, Push,
+                                        recovery_time, run_episode)
 from hip_reflex.planning.solver import solve_primitive
 import numpy as np
 import pytest
@@ -74,8 +74,8 @@ def test_second_push_during_the_primitive_inside_the_region_is_recovered(plant):
     assert not result.fallen and result.recovered
 
 
-def test_bad_scenario_is_rejected():
-    with pytest.raises(ValueError, match='scenario'):
+def test_bad_push_is_rejected():
+    with pytest.raises(ValueError, match='push must be'):
         run_episode(controller_config('lqr'), {'x': 0.0})
     with pytest.raises(ValueError, match='duration'):
-        run_episode(controller_config('lqr'), Scenario('rest'), duration=0.0)
+        run_episode(controller_config('lqr'), Push(), duration=0.0)

@@ -13,7 +13,7 @@ from dataclasses import replace
 import math
 
 from hip_reflex.estimation.estimator import Estimator, ImuSample, JointSample
-from hip_reflex.eval.evaluation import controller_config, run_episode, Scenario
+from hip_reflex.eval.evaluation import controller_config, Push, run_episode
 from hip_reflex.eval.faults import _pitch_rotate
 from hip_reflex.eval.faults import (draw_faults, FaultConfig, FaultConfigError, FaultDraw,
                                     FaultyPlant, FaultySensors, NO_FAULTS, simulated_config)
@@ -164,7 +164,7 @@ def test_a_lost_joint_sample_holds_the_last_command_and_drops_are_binomial():
 def test_without_faults_the_wrapper_is_the_bare_plant():
     from sim_bridge.plant import BipedPlant
     config = controller_config('closed_loop')
-    scenario = Scenario('small', x_dot=0.1)
+    scenario = Push(dx_dot=0.1)
     with BipedPlant() as bare:
         a = run_episode(config, scenario, duration=0.6, plant=bare)
     with FaultyPlant(NO_FAULTS, np.random.default_rng(0)) as faulty:

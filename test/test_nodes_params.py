@@ -70,6 +70,15 @@ def test_every_yaml_key_is_declared_with_its_type_and_is_valid():
     assert set(found['/**']) == {s.name for s in SHARED_SPECS}  # the whole robot model
 
 
+def test_the_yaml_holds_the_declared_defaults():
+    """config/reflex.yaml is the deployed configuration: each value is the declared default."""
+    for section, values in sections().items():
+        specs = {s.name: s for s in NODE_SPECS[section]}
+        differ = {name: (value, specs[name].default) for name, value in values.items()
+                  if value != specs[name].default}
+        assert differ == {}, f'{section}: YAML value vs declared default {differ}'
+
+
 def test_nodes_started_with_the_yaml_get_its_values(tmp_path):
     values = sections()
     changed = YAML.read_text().replace('tau_max: 20.0', 'tau_max: 16.0').replace(

@@ -1,6 +1,7 @@
 """Tests of hip_reflex.planning.primitives: the bang-bang-bang torque profile."""
 
 from hip_reflex import InvalidParameter, Primitive
+from hip_reflex.planning.primitives import mean_torque
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
@@ -67,3 +68,12 @@ def test_torque_rejects_non_finite_time():
         prim.torque(float('nan'))
     with pytest.raises(InvalidParameter, match='finite'):
         prim.torque(np.array([0.1, np.inf]))
+
+
+def test_mean_torque_is_exact_over_any_interval():
+    prim = Primitive('UTB', 1, 1.0, 0.2, 0.7, 10.0)
+    assert mean_torque(prim, 0.0, 0.1) == 10.0
+    assert mean_torque(prim, 0.15, 0.25) == pytest.approx(0.5 * 10 - 0.5 * 10)
+    assert mean_torque(prim, 0.0, 1.0) == pytest.approx(10 * (0.2 - 0.5 + 0.3))
+    assert mean_torque(prim, 0.95, 1.05) == pytest.approx(5.0)
+    assert mean_torque(prim, 2.0, 3.0) == 0.0

@@ -2,12 +2,11 @@
 
 import math
 
-from hip_reflex.control.commander import primitive_average
 from hip_reflex.control.control_defaults import IDENTIFIED, tuned_gain
 from hip_reflex.control.replanner import (ClosedLoopConfig, orbit_deviation, orbit_reference,
-                                          primitive_mean, ReplanningFollower, TrackingFollower)
+                                          ReplanningFollower, TrackingFollower)
 from hip_reflex.model.lipfm import _advance, LipfmParams
-from hip_reflex.planning.solver import solve_primitive
+from hip_reflex.planning.primitives import mean_torque
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import pytest
@@ -60,14 +59,6 @@ def test_orbit_reference_is_on_the_stable_orbit_and_decays(x, x_dot, elapsed):
     assert dev[2:] == (0.3, 0.1)
 
 
-@settings(max_examples=50, deadline=None)
-@given(s0=st.floats(-0.3, 0.3), t0=st.floats(0.0, 1.5), width=st.floats(0.0, 0.2))
-def test_primitive_mean_matches_the_commanders_average(s0, t0, width):
-    prim = solve_primitive((0.0, s0, 0.0, 0.0), PARAMS, 'UTB')
-    assert primitive_mean(prim, t0, t0 + width) == pytest.approx(
-        primitive_average(prim, t0, t0 + width), abs=1e-12)
-
-
 def test_tracking_on_the_exact_model_plays_the_nominal_and_lands():
     state = (0.005, 0.2, 0.0, 0.0)
     follower = TrackingFollower(PARAMS, PLAN, GAIN, EXACT, theta_max=1.25)
@@ -77,7 +68,7 @@ def test_tracking_on_the_exact_model_plays_the_nominal_and_lands():
     for now, _, tau, _, _ in log[:-1]:
         # No deviation from the nominal: the command is the feed-forward alone (up
         # to the O(dt^2) difference of a tick-mean torque at a switch, ~1e-4 N m).
-        assert tau == pytest.approx(primitive_mean(prim, now, now + DT), abs=1e-3)
+        assert tau == pytest.approx(mean_torque(prim, now, now + DT), abs=1e-3)
     end = log[-1][1]
     assert log[-1][2] is None and follower.stages == 1
     assert abs(PARAMS.omega * end[0] + end[1]) < EXACT.handover_s

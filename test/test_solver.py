@@ -253,7 +253,7 @@ def test_capture_limit(kind, frac):
     assert err.value.limit == PAPER.phi
     assert err.value.amount == pytest.approx((abs(frac) - 1) * PAPER.phi)
     assert err.value.margin == pytest.approx(1 - abs(frac))
-    assert isinstance(err.value, ValueError)
+    assert not isinstance(err.value, ValueError)  # a control outcome, not bad input
 
 
 def test_duration_limit_near_phi_and_for_large_posture():

@@ -1,5 +1,5 @@
 """
-The single commander as a pure state machine.
+The single commander as a pure state machine: one command per tick.
 
 :class:`Commander` is ticked at the control rate with the current time, the
 latest estimate and (when the detector fired) a :class:`DisturbanceEvent`.
@@ -55,7 +55,6 @@ from hip_reflex.control.efforts import command_efforts, NO_FEEDBACK
 from hip_reflex.control.followers import FOLLOWERS, push_label
 from hip_reflex.control.lqr import saturated_law
 from hip_reflex.control.model_gate import ModelGate
-from hip_reflex.control.open_loop import primitive_average
 from hip_reflex.control.orbit_tail import OrbitTail
 from hip_reflex.control.sensor_guard import finite_state, SensorGuard
 from hip_reflex.estimation.adaptation import TorqueGainIdentifier
@@ -65,7 +64,7 @@ from hip_reflex.estimation.tick_period import TickPeriod
 from hip_reflex.model.lipfm import LipfmParams
 from hip_reflex.model.robot_model import RobotModel
 
-__all__ = ['Command', 'Commander', 'CommanderConfig', 'Mode', 'primitive_average']
+__all__ = ['Command', 'Commander', 'CommanderConfig', 'Mode']
 
 #: Re-plans per push after a closed-loop hand-over (``|S| > reenter_s``); more
 #: would cycle between plan and LQR when no plan can do better.

@@ -48,10 +48,11 @@ class CommanderConfig:
         Knee height-hold gains.
     controller : str
         Who follows a push (:data:`hip_reflex.control.replanner.CONTROLLERS`):
-        ``'closed_loop'`` (default) re-plans the primitive from the measured
-        state (:class:`hip_reflex.control.replanner.ReplanningFollower`);
-        ``'tracking'`` tracks the nominal primitive with LQR feedback
-        (:class:`hip_reflex.control.replanner.TrackingFollower`); ``'open_loop'`` plays
+        ``'closed_loop'`` (default) and ``'tracking'`` track the nominal
+        primitive with LQR feedback
+        (:class:`hip_reflex.control.replanner.TrackingFollower`); ``'replan'``
+        re-plans the primitive from the measured state
+        (:class:`hip_reflex.control.replanner.ReplanningFollower`); ``'open_loop'`` plays
         the primitive planned at the push (the paper); ``'pratt'`` plays
         Pratt's single bang (Eq. 9) open loop; ``'lqr'`` ignores pushes (the
         saturated LQR alone, the baseline).

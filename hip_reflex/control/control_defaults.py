@@ -6,6 +6,10 @@ Default model and LQR of the closed-loop reflex: the deployed values.
   numbers and residuals in docs/control.md).  They differ from the nominal
   ``RobotModel().lipfm_params()`` because the legs (1.8 kg of 21.8 kg) swing
   with the trunk and the foot rolls.
+* :data:`TORQUE_HEADROOM`, :data:`THETA_MAX` and :data:`MU` are the
+  planner's margins the nodes and the no-ROS runner deploy (one place:
+  ``test_nodes_params`` checks the YAML and the node parameters against
+  them).
 * :data:`TUNED_Q` and :data:`TUNED_R` are the LQR weights found by the search
   of ``benchmarks/search_lqr.py`` (best recovery time without falling on the
   paper's scenarios, docs/control.md); the tuned LQR is both the baseline and
@@ -19,7 +23,8 @@ from hip_reflex.control.lqr import design_lqr
 from hip_reflex.model.lipfm import LipfmParams
 import numpy as np
 
-__all__ = ['IDENTIFIED', 'IDENTIFIED_DELAY', 'TUNED_Q', 'TUNED_R', 'lqr_gain', 'tuned_gain']
+__all__ = ['IDENTIFIED', 'IDENTIFIED_DELAY', 'MU', 'THETA_MAX', 'TORQUE_HEADROOM', 'TUNED_Q',
+           'TUNED_R', 'lqr_gain', 'tuned_gain']
 
 #: Effective LIPFM of the simulated SEA biped (``scripts/identify_sim.py``):
 #: ``omega = sqrt(g / com_height)``, torque gain ``1 / (mass com_height)``,
@@ -36,6 +41,14 @@ TUNED_Q = (68.93, 33.58, 915.8, 67.98)
 
 #: Tuned LQR torque weight.
 TUNED_R = 1.0
+
+#: Fraction ``kappa`` of ``tau_max`` the deployed reflex plans its primitives with
+#: (the rest is feedback headroom; ``CommanderConfig`` alone plans with all of it).
+TORQUE_HEADROOM = 0.85
+#: The deployed planner's trunk pitch limit [rad] (the simulated biped falls at 1.4 rad).
+THETA_MAX = 1.25
+#: The deployed planner's friction coefficient [-] (the simulated foot's, docs/simulation.md).
+MU = 0.8
 
 
 def lqr_gain(params, q, r):

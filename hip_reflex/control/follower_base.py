@@ -1,8 +1,9 @@
 """
 What the two closed-loop followers share.
 
-:func:`primitive_mean` (a primitive's exact mean torque over a tick) and
-``_Follower``, their base: the torque budgets from ``kappa tau_max`` to
+``_Follower``, their base (the feed-forward of a tick is the primitive's
+exact mean torque, :func:`hip_reflex.planning.primitives.mean_torque`): the
+torque budgets from ``kappa tau_max`` to
 ``tau_max``, fresh and gentle (residual-stage) plans within the pitch and
 friction limits, the stage count, the LQR, the pitch guard, the torque clip
 and the hand-over box.
@@ -15,30 +16,10 @@ from hip_reflex.errors import UnrecoverableDisturbance
 from hip_reflex.model.lipfm import LipfmParams
 from hip_reflex.planning.solver import solve_primitive
 
-__all__ = ['primitive_mean']
+__all__ = []
 
 #: Torque levels (fractions of tau_max) tried for the residual stages.
 _GENTLE_LEVELS = (0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.85, 1.0)
-
-
-def primitive_mean(primitive, t0, t1):
-    """
-    Mean torque [N m] of a primitive over ``[t0, t1]`` (zero outside ``[0, T)``).
-
-    Exact for the piecewise-constant profile; ``t1 <= t0`` gives the torque at ``t0``.
-    """
-    if not t1 > t0:
-        return float(primitive.torque(t0))
-    total = 0.0
-    start = 0.0
-    for duration, tau in primitive.segments():
-        end = start + duration
-        lo = start if start > t0 else t0
-        hi = end if end < t1 else t1
-        if hi > lo:
-            total += tau * (hi - lo)
-        start = end
-    return total / (t1 - t0)
 
 
 class _Follower:

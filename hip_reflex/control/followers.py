@@ -27,6 +27,7 @@ from typing import Callable, Optional
 
 from hip_reflex.control.open_loop import OpenLoopFollower
 from hip_reflex.control.replanner import ReplanningFollower, TrackingFollower
+from hip_reflex.errors import UnrecoverableDisturbance
 
 
 def push_label(event) -> str:
@@ -44,7 +45,7 @@ class _ClosedLoopBegin:
         what = 'left the LQR region, re-plan' if event is None else push_label(event)
         try:
             primitive = self.start(stamp, initial.as_tuple())
-        except ValueError as exc:  # UnrecoverableDisturbance or malformed input
+        except (UnrecoverableDisturbance, ValueError) as exc:  # or malformed input
             return None, f'no admissible primitive: {exc}; step required'
         return primitive, f'{what}: {self.reason}'
 

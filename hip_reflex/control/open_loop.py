@@ -5,7 +5,8 @@ The paper's open-loop follower: a primitive planned at the push, played by the c
 (:func:`hip_reflex.planning.solver.solve_primitive`; ``kind='PRATT'``: Pratt's
 single bang) and follows it from the event's stamp.  Each tick commands the
 *average* primitive torque over the tick ``[t, t + dt)``
-(:func:`primitive_average`), so the commanded impulse matches the plan
+(:func:`hip_reflex.planning.primitives.mean_torque`), so the commanded
+impulse matches the plan
 whatever the tick phase; in the tick where the primitive ends (``t <= T < t +
 dt``) the rest of the tick gets the LQR torque, and from the next tick on the
 LQR commands: the hand-over happens within one tick.
@@ -15,27 +16,8 @@ from typing import Callable, Optional, Tuple
 
 from hip_reflex.errors import UnrecoverableDisturbance
 from hip_reflex.model.lipfm import LipfmParams, LipfmState
+from hip_reflex.planning.primitives import mean_torque
 from hip_reflex.planning.solver import solve_primitive
-
-
-def primitive_average(primitive, t0: float, t1: float) -> float:
-    """
-    Return the mean torque [N m] of a primitive over ``[t0, t1]`` (zero outside ``[0, T)``).
-
-    Exact for the piecewise-constant profile ``(sign, -sign, sign) tau_max`` on
-    ``[0, aT), [aT, bT), [bT, T)``.
-    """
-    if not t1 > t0:
-        return float(primitive.torque(t0))
-    t_a, t_b, t_end = primitive.switch_times()
-    tau = primitive.sign * primitive.tau_max
-    total = 0.0
-    for start, end, value in ((0.0, t_a, tau), (t_a, t_b, -tau), (t_b, t_end, tau)):
-        lo = start if start > t0 else t0
-        hi = end if end < t1 else t1
-        if hi > lo:
-            total += value * (hi - lo)
-    return total / (t1 - t0)
 
 
 class OpenLoopFollower:
@@ -110,7 +92,7 @@ class OpenLoopFollower:
             self.reason = f'{primitive.kind} primitive ended: LQR'
             return None
         if t0 + dt <= t_end:
-            return primitive_average(primitive, t0, t0 + dt)
+            return mean_torque(primitive, t0, t0 + dt)
         # Ends inside this tick: the rest of the tick is the LQR's.
         part = (t_end - t0) / dt
-        return part * primitive_average(primitive, t0, t_end) + (1.0 - part) * self._lqr(state)
+        return part * mean_torque(primitive, t0, t_end) + (1.0 - part) * self._lqr(state)

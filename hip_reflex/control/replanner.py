@@ -32,8 +32,8 @@ the plan's end.  After a hand-over the commander re-plans only on a new push
 or if ``|S|`` leaves the larger *re-entry* bound (hysteresis).
 
 The followers are in :mod:`hip_reflex.control.replanning_follower` and
-:mod:`hip_reflex.control.tracking_follower`, their common base and
-:func:`primitive_mean` in :mod:`hip_reflex.control.follower_base`, the
+:mod:`hip_reflex.control.tracking_follower`, their common base in
+:mod:`hip_reflex.control.follower_base`, the
 settings in :mod:`hip_reflex.control.closed_loop_config` and the stable-orbit
 reference in :mod:`hip_reflex.control.orbit`; every public name is importable
 from here.
@@ -41,10 +41,9 @@ from here.
 """
 
 from hip_reflex.control.closed_loop_config import ClosedLoopConfig, CONTROLLERS
-from hip_reflex.control.follower_base import primitive_mean
 from hip_reflex.control.orbit import orbit_deviation, orbit_reference
 from hip_reflex.control.replanning_follower import ReplanningFollower
 from hip_reflex.control.tracking_follower import TrackingFollower
 
 __all__ = ['CONTROLLERS', 'ClosedLoopConfig', 'ReplanningFollower', 'TrackingFollower',
-           'orbit_deviation', 'orbit_reference', 'primitive_mean']
+           'orbit_deviation', 'orbit_reference']

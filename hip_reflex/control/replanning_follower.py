@@ -8,8 +8,9 @@ switching times, every ``replan_period`` and right after each switch.
 
 from typing import Optional
 
-from hip_reflex.control.follower_base import _Follower, primitive_mean
+from hip_reflex.control.follower_base import _Follower
 from hip_reflex.errors import UnrecoverableDisturbance
+from hip_reflex.planning.primitives import mean_torque
 from hip_reflex.planning.remainder import (solve_final_two_level, solve_one_segment,
                                            solve_two_segments)
 
@@ -152,4 +153,4 @@ class ReplanningFollower(_Follower):
             if not self._replan(now, state, phase):
                 self._phase = phase
         t = now - self.start_stamp + cfg.switch_advance
-        return self._pitch_guard(state, self._clip(primitive_mean(self.primitive, t, t + dt)))
+        return self._pitch_guard(state, self._clip(mean_torque(self.primitive, t, t + dt)))

@@ -18,8 +18,8 @@ in progress is dropped: its timing is meaningless by then).
 import math
 from typing import Optional
 
+from hip_reflex.control.efforts import nominal_state
 from hip_reflex.estimation.estimator import EstimatedState
-from hip_reflex.model.leg_kinematics import com_position, standing_pose
 
 
 def finite_state(state: EstimatedState) -> bool:
@@ -47,11 +47,7 @@ class SensorGuard:
 
     def __init__(self, model, sensor_timeout: float):
         self._timeout = sensor_timeout
-        q_hip, q_knee = standing_pose(model)
-        x, z_foot = com_position(model, 0.0, q_hip, q_knee)
-        self._nominal = EstimatedState(stamp=0.0, x=x, x_dot=0.0, theta=0.0, theta_dot=0.0,
-                                       z=z_foot + model.foot_radius, z_dot=0.0,
-                                       q_hip=q_hip, q_knee=q_knee)
+        self._nominal = nominal_state(model)
         self._last_good = None
 
     def reset(self) -> None:

@@ -9,9 +9,10 @@ fresh nominals when the deviation grows and a latched pitch guard.
 import math
 from typing import Optional
 
-from hip_reflex.control.follower_base import _Follower, primitive_mean
+from hip_reflex.control.follower_base import _Follower
 from hip_reflex.errors import UnrecoverableDisturbance
 from hip_reflex.model.lipfm import _advance
+from hip_reflex.planning.primitives import mean_torque
 
 __all__ = ['TrackingFollower']
 
@@ -109,7 +110,7 @@ class TrackingFollower(_Follower):
             t = 0.0
             dev = (0.0, 0.0, 0.0, 0.0)
         t_ff = t + cfg.switch_advance
-        tau_ff = primitive_mean(self.primitive, t_ff, t_ff + dt)
+        tau_ff = mean_torque(self.primitive, t_ff, t_ff + dt)
         k = self._tracking_gain
         tau = self._clip(tau_ff - (k[0] * dev[0] + k[1] * dev[1] + k[2] * dev[2]
                                    + k[3] * dev[3]))

@@ -21,13 +21,14 @@ total normalised residual (the SEA lag).  The result maps onto
 from dataclasses import dataclass
 import math
 
+from hip_reflex.errors import InvalidInput
 from hip_reflex.model.lipfm import LipfmParams
 import numpy as np
 
 __all__ = ['IdentificationError', 'IdentifiedModel', 'identify_lipfm']
 
 
-class IdentificationError(ValueError):
+class IdentificationError(InvalidInput):
     """The logged data cannot identify the model (too short, not excited, malformed)."""
 
 

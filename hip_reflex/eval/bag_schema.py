@@ -20,6 +20,8 @@ import re
 import sys
 from typing import Dict, List, Optional
 
+from hip_reflex.errors import InvalidInput
+
 __all__ = ['BagError', 'DEFINITION_SEPARATOR', 'PRIMITIVE_TYPES', 'message_definition',
            'normalize_type_name', 'type_hash']
 
@@ -34,7 +36,7 @@ _TYPE_RE = re.compile(r'^([A-Za-z][A-Za-z0-9_]*)/(?:msg/)?([A-Za-z][A-Za-z0-9_]*
 _CONSTANT_RE = re.compile(r'^\S+\s+[A-Za-z][A-Za-z0-9_]*\s*=')
 
 
-class BagError(ValueError):
+class BagError(InvalidInput):
     """A bad topic, type, message or time given to the bag writer (the message names it)."""
 
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import math
 from typing import Dict, Optional, Tuple
 
+from hip_reflex.errors import InvalidInput
 from hip_reflex.eval.recovery import HOLD, RECOVERY, settled_since
 import numpy as np
 
@@ -26,7 +27,7 @@ RECOVERED_S, RECOVERED_THETA, RECOVERED_THETA_DOT = RECOVERY  # [m/s], [rad], [r
 MIN_SETTLED = HOLD  # [s]
 
 
-class EpisodeError(ValueError):
+class EpisodeError(InvalidInput):
     """Malformed episode data (the message names the field)."""
 
 

@@ -19,45 +19,23 @@ import math
 from typing import Optional, Tuple
 
 from hip_reflex.control.commander import Commander, CommanderConfig
-from hip_reflex.control.control_defaults import IDENTIFIED, tuned_gain, TUNED_Q, TUNED_R
+from hip_reflex.control.control_defaults import (IDENTIFIED, MU, THETA_MAX, TORQUE_HEADROOM,
+                                                 tuned_gain, TUNED_Q, TUNED_R)
 from hip_reflex.estimation.adaptation import AdaptationConfig
 from hip_reflex.estimation.detector import DetectorConfig, PushDetector
 from hip_reflex.estimation.estimator import Estimator, ImuSample, JointSample
+from hip_reflex.eval.episode import Push
 from hip_reflex.eval.recovery import HOLD, RECOVERY, settled_since
+from hip_reflex.eval.scenarios import SCENARIOS
 from hip_reflex.model.robot_model import RobotModel
 import numpy as np
 
-__all__ = ['EpisodeResult', 'PAPER_SCENARIOS', 'RECOVERY', 'Scenario', 'SensorNoise',
+__all__ = ['EpisodeResult', 'PAPER_SCENARIOS', 'Push', 'RECOVERY', 'SensorNoise',
            'controller_config', 'recovery_time', 'run_episode']
 
 
-@dataclass(frozen=True)
-class Scenario:
-    """
-    A push as the perturbed state at ``t = 0`` (added to rest), paper section 5.
-
-    Attributes
-    ----------
-    name : str
-        Label.
-    x, x_dot, theta, theta_dot : float
-        Perturbation [m], [m/s], [rad], [rad/s].
-
-    """
-
-    name: str
-    x: float = 0.0  # [m]
-    x_dot: float = 0.0  # [m/s]
-    theta: float = 0.0  # [rad]
-    theta_dot: float = 0.0  # [rad/s]
-
-
-#: The paper's section 5 scenarios (the state right after the push).
-PAPER_SCENARIOS = {
-    'STB': Scenario('STB', x=0.005, x_dot=0.2),
-    'ATB': Scenario('ATB', theta=0.75),
-    'UTB': Scenario('UTB', x=0.005, x_dot=0.2, theta_dot=0.5),
-}
+#: The paper's section 5 pushes (the state right after the push), from the demo's scenarios.
+PAPER_SCENARIOS = {key: scenario.push for key, scenario in SCENARIOS.items()}
 
 
 @dataclass(frozen=True)
@@ -141,17 +119,11 @@ def controller_config(controller='closed_loop', params=IDENTIFIED, **changes):
     ``changes`` override fields (e.g. ``torque_headroom``, ``lqr_gain``).
     """
     values = {'lqr_gain': tuned_gain(params), 'control_period': 0.001,
-              'torque_headroom': DEFAULT_HEADROOM, 'theta_max': DEFAULT_THETA_MAX, 'mu': 0.8,
+              'torque_headroom': TORQUE_HEADROOM, 'theta_max': THETA_MAX, 'mu': MU,
               'controller': controller, 'adaptation': AdaptationConfig(),
               'lqr_weights': (TUNED_Q, TUNED_R)}
     values.update(changes)
     return CommanderConfig(**values)
-
-
-#: Torque budget ``kappa`` of the closed-loop plans.
-DEFAULT_HEADROOM = 0.85
-#: Trunk pitch limit for the planner [rad] (the plant falls at 1.4 rad).
-DEFAULT_THETA_MAX = 1.25
 
 
 def _noisy(rng, value, sigma):
@@ -160,7 +132,7 @@ def _noisy(rng, value, sigma):
     return value + rng.normal(0.0, sigma, np.shape(value))
 
 
-def run_episode(config: CommanderConfig, scenario: Scenario, *, duration=3.0, seed=None,
+def run_episode(config: CommanderConfig, push: Push, *, duration=3.0, seed=None,
                 noise=SensorNoise(), params=IDENTIFIED, model=None, plant=None,
                 second_push: Optional[Tuple[float, float, float]] = None,
                 detector_config=DetectorConfig(), record=True, stop_on_recovery=None):
@@ -171,8 +143,8 @@ def run_episode(config: CommanderConfig, scenario: Scenario, *, duration=3.0, se
     ----------
     config : CommanderConfig
         Controller (see :func:`controller_config`).
-    scenario : Scenario
-        The push at ``t = 0``.
+    push : hip_reflex.eval.episode.Push
+        The push at ``t = 0``: the perturbed state it leaves.
     duration : float
         Simulated time [s].
     seed : int or None
@@ -199,8 +171,8 @@ def run_episode(config: CommanderConfig, scenario: Scenario, *, duration=3.0, se
     EpisodeResult
 
     """
-    if not isinstance(scenario, Scenario):
-        raise ValueError(f'scenario must be a Scenario, got {scenario!r}')
+    if not isinstance(push, Push):
+        raise ValueError(f'push must be a hip_reflex.eval.episode.Push, got {push!r}')
     if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0.0):
         raise ValueError(f'duration must be finite and > 0, got {duration!r}')
     model = RobotModel() if model is None else model
@@ -210,8 +182,8 @@ def run_episode(config: CommanderConfig, scenario: Scenario, *, duration=3.0, se
         plant = BipedPlant()
     rng = None if seed is None else np.random.default_rng(seed)
     try:
-        perturbation = {'x': scenario.x, 'x_dot': scenario.x_dot, 'theta': scenario.theta,
-                        'theta_dot': scenario.theta_dot}
+        perturbation = {'x': push.dx, 'x_dot': push.dx_dot, 'theta': push.pitch,
+                        'theta_dot': push.dtheta_dot}
         obs = plant.reset(**perturbation)
         estimator = Estimator(model)
         detector = PushDetector(params, detector_config)

@@ -48,6 +48,7 @@ from dataclasses import dataclass, replace
 import math
 from typing import Optional, Tuple
 
+from hip_reflex.errors import InvalidInput
 from hip_reflex.model.robot_model import RobotModel
 import numpy as np
 
@@ -55,7 +56,7 @@ __all__ = ['FaultConfig', 'FaultDraw', 'FaultyPlant', 'FaultySensors', 'NO_FAULT
            'draw_faults', 'simulated_config']
 
 
-class FaultConfigError(ValueError):
+class FaultConfigError(InvalidInput):
     """A fault setting is out of range."""
 
 

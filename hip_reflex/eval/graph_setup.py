@@ -9,6 +9,7 @@ reflex nodes' own outputs under :data:`REFLEX_PREFIXES`),
 
 from dataclasses import dataclass
 
+from hip_reflex.errors import HipReflexError
 from sim_bridge.config import FALL_COM_HEIGHT, FALL_PITCH_LIMIT
 
 #: The interface topics with their types (the service /sim_bridge/reset is not a topic).
@@ -35,7 +36,7 @@ FALL_HEIGHT = FALL_COM_HEIGHT  # [m]
 STAND = 3.0
 
 
-class GraphError(RuntimeError):
+class GraphError(HipReflexError, RuntimeError):
     """The graph did not come up or did not run (the message says what was seen)."""
 
 

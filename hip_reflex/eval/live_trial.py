@@ -38,8 +38,8 @@ from hip_reflex.eval.installed import config_file, executable, installed_prefix
 from hip_reflex.eval.launch_args import launch_commands
 from hip_reflex.eval.processes import cpu_seconds, stop_process
 from hip_reflex.eval.trial_observer import TrialObserver
-from hip_reflex.eval.trial_types import (evaluate_trial, FALL_COM_HEIGHT, FALL_PITCH,
-                                         PAPER_PUSHES, Push, summarize, TrialResult)
+from hip_reflex.eval.trial_types import (evaluate_trial, FALL_COM_HEIGHT, FALL_PITCH, PAPER_PUSHES,
+                                         Push, summarize, TrialResult)
 
 # The names of the trial's types, launch lines and processes stay importable from here.
 __all__ = ['FALL_COM_HEIGHT', 'FALL_PITCH', 'PAPER_PUSHES', 'Push', 'TrialResult',

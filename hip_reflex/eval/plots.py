@@ -16,6 +16,7 @@ matplotlib is imported only when a picture is drawn.
 from pathlib import Path
 from typing import Sequence
 
+from hip_reflex.errors import InvalidInput
 import numpy as np
 
 #: One colour per controller key (others cycle through the default palette).
@@ -23,7 +24,7 @@ COLOURS = {'closed_loop': 'tab:green', 'primitive_lqr': 'tab:blue', 'lqr': 'tab:
            'pratt': 'tab:purple'}
 
 
-class PlotError(ValueError):
+class PlotError(InvalidInput):
     """Nothing to draw, or a bad output path."""
 
 

@@ -19,6 +19,7 @@ import math
 from pathlib import Path
 from typing import List, Sequence, Tuple
 
+from hip_reflex.errors import InvalidInput
 from hip_reflex.eval.episode import Episode, measure, outcome
 
 HEADER = ('scenario', 'controller', 'disturbance', 'case', 'kind', 'T [s]', 'a', 'b',
@@ -26,7 +27,7 @@ HEADER = ('scenario', 'controller', 'disturbance', 'case', 'kind', 'T [s]', 'a',
           'final S [m/s]', 'final theta [rad]', 'final theta_dot [rad/s]', 'solve [us]')
 
 
-class ReportError(ValueError):
+class ReportError(InvalidInput):
     """Nothing to report, or a bad output directory."""
 
 

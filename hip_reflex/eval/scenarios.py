@@ -15,10 +15,11 @@ New controllers and scenarios are new rows here.
 from dataclasses import dataclass
 from typing import Dict, Mapping, Optional, Tuple
 
+from hip_reflex.errors import InvalidInput
 from hip_reflex.eval.episode import Push
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InvalidInput):
     """Unknown scenario or controller name (the message lists the known ones)."""
 
 

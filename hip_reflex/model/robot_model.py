@@ -12,12 +12,14 @@ from functools import cached_property
 import math
 from typing import Any, Mapping
 
+from hip_reflex.errors import InvalidInput
+
 #: The joint roles, in the order in which :attr:`RobotModel.joint_names`
 #: lists the robot's names for them (and in which efforts are returned).
 JOINT_ROLES = ('left_hip', 'left_knee', 'right_hip', 'right_knee')
 
 
-class InvalidRobotModel(ValueError):
+class InvalidRobotModel(InvalidInput):
     """A robot-model value is missing, non-finite, out of range or malformed."""
 
 

@@ -16,7 +16,6 @@ import math
 from typing import List, Sequence, Tuple
 
 from hip_reflex.model.robot_model import RobotModel
-from hip_reflex.model.virtual_leg import joint_efforts
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
@@ -28,22 +27,6 @@ def joint_limits(model: RobotModel) -> Tuple[float, float, float, float]:
     """Return the effort limits [N m] in joint order (hip, knee, hip, knee)."""
     hip, knee = model.hip_joint_limit, model.knee_torque_limit
     return hip, knee, hip, knee
-
-
-def efforts_for(model: RobotModel, tau: float, estimate, gains) -> Tuple[float, ...]:
-    """
-    Return the joint efforts for hip torque ``tau`` with the knee height hold.
-
-    ``hip_reflex.model.virtual_leg.joint_efforts`` on the estimate; if it refuses the
-    state (CoM at or below the ground: the robot fell), the hips still get
-    ``-tau / 2`` and the knees 0 N m (there is no height to hold).
-    """
-    try:
-        return joint_efforts(model, tau, estimate.theta, estimate.q_hip, estimate.q_knee,
-                             estimate.x, estimate.z, estimate.z_dot, gains=gains)
-    except ValueError:
-        hip = -tau / model.leg_count
-        return hip, 0.0, hip, 0.0
 
 
 def guard_efforts(efforts: Sequence[float], limits: Sequence[float]

@@ -12,7 +12,8 @@ the generator's Commander is built from.
 from dataclasses import dataclass
 
 from hip_reflex.control.commander_config import CommanderConfig
-from hip_reflex.control.control_defaults import lqr_gain, TUNED_Q, TUNED_R
+from hip_reflex.control.control_defaults import (lqr_gain, MU, THETA_MAX, TORQUE_HEADROOM,
+                                                 TUNED_Q, TUNED_R)
 from hip_reflex.control.replanner import ClosedLoopConfig, CONTROLLERS
 from hip_reflex.estimation.adaptation import AdaptationConfig
 from hip_reflex.nodes.params import ParameterRejected, ParamSpec
@@ -27,11 +28,11 @@ GENERATOR_SPECS = SHARED_SPECS + (
               'pratt: single bang; lqr: no primitive); takes effect between pushes', '-'),
     ParamSpec('enabled', True, 'Plan and stream primitives; false: the LQR alone commands '
               '(pushes are still detected and reported), the same as controller lqr', '-'),
-    ParamSpec('torque_headroom', 0.85, 'Fraction kappa of tau_max the primitives are '
+    ParamSpec('torque_headroom', TORQUE_HEADROOM, 'Fraction kappa of tau_max the primitives are '
               'planned with (the rest is feedback headroom)', '-', 0.05, 1.0),
-    ParamSpec('theta_max', 1.25, 'Trunk pitch limit of the planner; 0: not checked',
+    ParamSpec('theta_max', THETA_MAX, 'Trunk pitch limit of the planner; 0: not checked',
               'rad', 0.0, 3.14),
-    ParamSpec('mu', 0.8, 'Friction coefficient checked by the planner; 0: not checked',
+    ParamSpec('mu', MU, 'Friction coefficient checked by the planner; 0: not checked',
               '-', 0.0, 10.0),
     ParamSpec('closed_loop.handover_s', _DEFAULT_CLOSED.handover_s, 'Hand-over box: |S| '
               'below which the follower hands over to the LQR', 'm/s', 1.0e-4, 1.0),

@@ -10,6 +10,7 @@ The labels below are the contract documented in ``docs/nodes.md``.
 
 from typing import Dict, Sequence
 
+from hip_reflex.errors import InvalidInput
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
 #: ``disturbance_classifier/state``: the estimated LIPFM state every tick.
@@ -25,7 +26,7 @@ KIND_CODES: Dict[str, int] = {'STB': 1, 'ATB': 2, 'UTB': 3, 'PRATT': 4}
 KIND_NAMES: Dict[int, str] = {code: name for name, code in KIND_CODES.items()}
 
 
-class LayoutMismatch(ValueError):
+class LayoutMismatch(InvalidInput):
     """A labelled array does not have the expected labels or length."""
 
 

@@ -32,7 +32,7 @@ or the tick's stamp lies inside the last ``~/plan``'s window
 closed-loop follower hands over on the state, possibly before T); those
 arrive over DDS, so a tick can race a fresh plan (see docs/nodes.md).
 
-STALE: the safe command (``hip_reflex.nodes.safe_command``: hips 0, knees the
+STALE: the safe command (``hip_reflex.control.efforts.safe_efforts``: hips 0, knees the
 gravity feed-forward on the last good estimate) every watchdog period, until
 the sensors return.
 """
@@ -41,12 +41,12 @@ from dataclasses import dataclass
 from typing import Callable, Optional, Tuple
 
 from hip_reflex.control.control_defaults import TUNED_Q, TUNED_R
+from hip_reflex.control.efforts import command_efforts, safe_efforts
 from hip_reflex.control.lqr import design_lqr, saturated_law
 from hip_reflex.nodes import diagnostics as diag
-from hip_reflex.nodes.commands import CommandOutput, efforts_for
+from hip_reflex.nodes.commands import CommandOutput
 from hip_reflex.nodes.conversions import make_estimator, stamp_to_seconds
 from hip_reflex.nodes.params import ParameterRejected, ParamSpec, ValidatedParameters
-from hip_reflex.nodes.safe_command import safe_efforts
 from hip_reflex.nodes.sensor_input import SensorInput
 from hip_reflex.nodes.shared import shared_config_from, SHARED_SPECS, SharedConfig
 import numpy as np
@@ -194,7 +194,7 @@ class LqrFallback(Node):
             efforts = self._command_source().efforts  # the Commander's: one control path
         else:
             tau = saturated_torque(config.gain, est, config.shared.lipfm.tau_max)
-            efforts = efforts_for(model, tau, est, config.shared.height_gains)
+            efforts = command_efforts(model, tau, est, config.shared.height_gains)
         self.command.publish(efforts, model)
         return True
 
@@ -211,7 +211,7 @@ class LqrFallback(Node):
         Send one final safe command: the process stops (SIGINT, SIGTERM).
 
         Hips 0 N m, knees the gravity feed-forward on the last estimate (the
-        STALE command of :mod:`hip_reflex.nodes.safe_command`), and wait up to
+        STALE command, :func:`hip_reflex.control.efforts.safe_efforts`), and wait up to
         0.5 s until the robot's effort controller acknowledged it.  A
         ros2_control forward command controller keeps applying the last
         command it got, so the robot's controller needs a command timeout of

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import math
 from typing import Any, Callable, Dict, Mapping, Optional, Sequence, Tuple
 
+from hip_reflex.errors import InvalidInput
 from hip_reflex.model.robot_model import JOINT_ROLES, RobotModel
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult)
@@ -30,7 +31,7 @@ from rcl_interfaces.msg import (
 _BIG = 1.0e9
 
 
-class ParameterRejected(ValueError):
+class ParameterRejected(InvalidInput):
     """A parameter value (or a combination of them) is not acceptable."""
 
 

@@ -19,7 +19,7 @@ from hip_reflex import _checks
 from hip_reflex.errors import InvalidParameter
 import numpy as np
 
-__all__ = ['KINDS', 'Primitive']
+__all__ = ['KINDS', 'Primitive', 'mean_torque']
 
 #: Primitive kinds: the paper's three bang-bang-bang primitives and Pratt's single bang.
 KINDS = ('STB', 'ATB', 'UTB', 'PRATT')
@@ -137,3 +137,28 @@ class Primitive:
     def is_posture_restoring(self):
         """Whether the primitive also restores the upright posture (all but PRATT)."""
         return self.kind != 'PRATT'
+
+
+def mean_torque(profile, t0: float, t1: float) -> float:
+    """
+    Return the mean hip torque [N m] of a torque profile over ``[t0, t1]`` [s].
+
+    ``(1 / (t1 - t0)) * integral of tau(t) dt`` (zero outside the profile),
+    exact for a piecewise-constant profile: a :class:`Primitive` (paper Eq. 9)
+    or anything with the same ``segments()`` and ``torque(t)`` (a remainder's
+    :class:`~hip_reflex.planning.remainder.FinalProfile`).  It is the torque a
+    controller holding one value for the tick ``[t0, t1]`` commands to deliver
+    the profile's impulse.  ``t1 <= t0`` gives the torque at ``t0``.
+    """
+    if not t1 > t0:
+        return float(profile.torque(t0))
+    total = 0.0
+    start = 0.0
+    for duration, tau in profile.segments():
+        end = start + duration
+        lo = start if start > t0 else t0
+        hi = end if end < t1 else t1
+        if hi > lo:
+            total += tau * (hi - lo)
+        start = end
+    return total / (t1 - t0)
