@@ -161,10 +161,11 @@ def expected_hip_effort(rate: float) -> float:
     The pure path of ``reflex_node`` in ``--mode lqr`` (defaults): estimator on
     the driver's joint and IMU sample, saturated LQR, virtual-leg efforts.
     """
+    from hip_reflex.control.efforts import command_efforts
+    from hip_reflex.control.lqr import saturated_law
     from hip_reflex.estimation.estimator import Estimator, ImuSample, JointSample
     from hip_reflex.model.leg_kinematics import standing_pose
-    from hip_reflex.control.efforts import command_efforts
-    from hip_reflex.nodes.lqr_node import lqr_config_from, LQR_SPECS, saturated_torque
+    from hip_reflex.nodes.lqr_node import lqr_config_from, LQR_SPECS
     config = lqr_config_from({spec.name: spec.default for spec in LQR_SPECS})
     model = config.shared.model
     q_hip, q_knee = standing_pose(model)
@@ -172,8 +173,10 @@ def expected_hip_effort(rate: float) -> float:
     est.update_joints(JointSample(1.0, model.joint_names, (q_hip, q_knee, q_hip, q_knee),
                                   (-rate, 0.0, -rate, 0.0)))
     est.update_imu(ImuSample(1.0, (0.0, 0.0, 0.0, 1.0), (0.0, rate, 0.0)))
-    tau = saturated_torque(config.gain, est.state, config.shared.lipfm.tau_max)
-    return command_efforts(model, tau, est.state, config.shared.height_gains)[0]
+    state = est.state
+    tau = saturated_law(config.gain, state.x, state.x_dot, state.theta, state.theta_dot,
+                        config.shared.lipfm.tau_max)
+    return command_efforts(model, tau, state, config.shared.height_gains)[0]
 
 
 def match_answers(pushes, times, values, expected, tolerance, window_ns=WINDOW_NS):

@@ -18,9 +18,7 @@ BEGIN, END = '<!-- parameters:begin -->', '<!-- parameters:end -->'
 
 
 def _range(spec):
-    low = getattr(spec, 'low', getattr(spec, 'minimum', None))
-    high = getattr(spec, 'high', getattr(spec, 'maximum', None))
-    choices = getattr(spec, 'choices', None)
+    low, high, choices = spec.low, spec.high, spec.choices
     if choices:
         return ' / '.join(f'`{c}`' for c in choices)
     if low is None and high is None:
@@ -37,12 +35,12 @@ def _default(value):
 
 
 def table(specs, skip=()):
-    """Render parameter specs (either spec type) as one markdown table."""
+    """Render parameter specs (:class:`hip_reflex.param_spec.ParamSpec`) as one markdown table."""
     lines = ['| parameter | default | units | range | meaning |', '|---|---|---|---|---|']
     for spec in specs:
         if spec.name in skip:
             continue
-        units = getattr(spec, 'units', '')
+        units = spec.units
         text = ' '.join(spec.description.split()).replace('|', '\\|')
         lines.append(f'| `{spec.name}` | {_default(spec.default)} | {units} | '
                      f'{_range(spec)} | {text} |')

@@ -4,7 +4,8 @@ The bridge node's parameters: specifications, validation, frozen config (ROS-fre
 :data:`BRIDGE_PARAMETERS` lists every parameter of the ``sim_bridge`` node
 that is not a robot-model parameter (those are ``robot.*`` and
 ``actuators.*``, see :mod:`sim_bridge.config` and :func:`sim_parameter_specs`).
-The node turns each :class:`ParameterSpec` into an
+Each is a :class:`hip_reflex.param_spec.ParamSpec` (the one parameter-spec
+mechanism of both packages); the node turns it into an
 ``rcl_interfaces/ParameterDescriptor`` and validates every value with
 :func:`validate_parameter` in its on-set-parameters callback, so values from
 YAML files are checked at start-up as well as at run time.
@@ -24,6 +25,7 @@ import math
 import re
 from typing import Any, Mapping, Optional, Tuple
 
+from hip_reflex.param_spec import ParamSpec
 from sim_bridge.config import DEFAULT_JOINT_NAMES
 from sim_bridge.errors import InvalidSimInput
 
@@ -36,104 +38,81 @@ class BridgeParameterError(InvalidSimInput):
     """A bridge parameter value is invalid; the message names the parameter."""
 
 
-@dataclass(frozen=True)
-class ParameterSpec:
-    """
-    One node parameter: default, documentation and constraints.
-
-    Attributes
-    ----------
-    name : str
-        Parameter name.
-    default : object
-        Default value; its type is the parameter type.
-    description : str
-        Meaning and units.
-    read_only : bool
-        True if changing it at run time makes no sense.
-    minimum, maximum : float or None
-        Inclusive numeric range (None: unbounded).
-    choices : tuple of str or None
-        Allowed string values.
-
-    """
-
-    name: str
-    default: Any
-    description: str
-    read_only: bool = True
-    minimum: Optional[float] = None
-    maximum: Optional[float] = None
-    choices: Optional[Tuple[str, ...]] = None
+def _spec(name: str, default: Any, description: str, *, read_only: bool = True,
+          minimum: Optional[float] = None, maximum: Optional[float] = None,
+          choices: Optional[Tuple[str, ...]] = None) -> ParamSpec:
+    """Return a bridge parameter's spec: read-only unless said, units in the description."""
+    return ParamSpec(name, default, description, units='', low=minimum, high=maximum,
+                     choices=choices, read_only=read_only)
 
 
-BRIDGE_PARAMETERS: Tuple[ParameterSpec, ...] = (
-    ParameterSpec('mode', 'realtime',
-                  "'realtime': physics paced by the wall clock (timer-driven), like a robot; "
-                  "'lockstep': after publishing the state of tick k, step once a command "
-                  'arrived or after lockstep_timeout (deterministic, faster than real time)',
-                  choices=MODES),
-    ParameterSpec('joints', list(DEFAULT_JOINTS),
-                  'Joint names in command order (ros2_control JointGroupEffortController): '
-                  'data[i] of /effort_controller/commands is the effort [N m] of joints[i]; '
-                  'left hip, left knee, right hip, right knee'),
-    ParameterSpec('gui', False, 'Open the PyBullet GUI (default headless DIRECT)'),
-    ParameterSpec('command_timeout', 0.1,
-                  'Longest time the last valid effort command is held before the efforts '
-                  'go to zero [s, simulation time]',
-                  read_only=False, minimum=0.001, maximum=10.0),
-    ParameterSpec('lockstep_timeout', 0.1,
-                  'Lockstep: step without a new command after this long [s, wall clock]',
-                  minimum=0.0001, maximum=10.0),
-    ParameterSpec('push_duration', 0.1,
-                  'Duration of a /push wrench [s, simulation time]',
-                  read_only=False, minimum=0.001, maximum=10.0),
-    ParameterSpec('real_time_factor', 1.0,
-                  'Realtime mode: simulated seconds per wall-clock second [-]',
-                  minimum=0.01, maximum=100.0),
-    ParameterSpec('max_catch_up_steps', 20,
-                  'Realtime mode: most physics steps taken in one timer callback when '
-                  'behind; the rest is dropped [steps]',
-                  minimum=1, maximum=1000),
-    ParameterSpec('control_period_steps', 1,
-                  'Physics steps per control period [steps]: the state topics are published '
-                  'once per period, and in lockstep each command (or timeout) advances one '
-                  'period; 1 = publish and exchange commands at the physics rate',
-                  minimum=1, maximum=100),
-    ParameterSpec('clock_period_steps', 10,
-                  'Physics steps between /clock messages [steps] (and one at every reset): '
-                  'rclpy subscribes /clock in Python once per node, so 1 kHz /clock costs the '
-                  "reflex's four nodes ~13 % of a core; 1 = every step",
-                  minimum=1, maximum=1000),
-    ParameterSpec('diagnostics_period', 0.5,
-                  'Period of /diagnostics [s, wall clock]', minimum=0.01, maximum=60.0),
-    ParameterSpec('imu_frame_id', 'imu_link', 'frame_id of /imu/data (IMU at the trunk CoM)'),
-    ParameterSpec('world_frame_id', 'world',
-                  'frame_id of /sim_bridge/ground_truth, and the only frame /push accepts '
-                  "(besides '')"),
-    ParameterSpec('com_frame_id', 'com', 'child_frame_id of /sim_bridge/ground_truth'),
-    ParameterSpec('initial_x', 0.0,
-                  'Initial and reset perturbation: CoM x relative to the foot [m]',
-                  read_only=False, minimum=-0.2, maximum=0.2),
-    ParameterSpec('initial_x_dot', 0.0,
-                  'Initial and reset perturbation: CoM velocity [m/s]',
-                  read_only=False, minimum=-3.0, maximum=3.0),
-    ParameterSpec('initial_theta', 0.0,
-                  'Initial and reset perturbation: trunk pitch [rad]',
-                  read_only=False, minimum=-1.3, maximum=1.3),
-    ParameterSpec('initial_theta_dot', 0.0,
-                  'Initial and reset perturbation: trunk pitch rate [rad/s]',
-                  read_only=False, minimum=-10.0, maximum=10.0),
-    ParameterSpec('imu_orientation_variance', 1e-6,
-                  'Diagonal of /imu/data orientation_covariance [rad^2]; -1 = unknown',
-                  read_only=False, minimum=-1.0, maximum=100.0),
-    ParameterSpec('imu_angular_velocity_variance', 1e-6,
-                  'Diagonal of /imu/data angular_velocity_covariance [(rad/s)^2]; -1 = unknown',
-                  read_only=False, minimum=-1.0, maximum=100.0),
-    ParameterSpec('imu_linear_acceleration_variance', 1e-4,
-                  'Diagonal of /imu/data linear_acceleration_covariance [(m/s^2)^2]; '
-                  '-1 = unknown',
-                  read_only=False, minimum=-1.0, maximum=100.0),
+BRIDGE_PARAMETERS: Tuple[ParamSpec, ...] = (
+    _spec('mode', 'realtime',
+          "'realtime': physics paced by the wall clock (timer-driven), like a robot; "
+          "'lockstep': after publishing the state of tick k, step once a command "
+          'arrived or after lockstep_timeout (deterministic, faster than real time)',
+          choices=MODES),
+    _spec('joints', list(DEFAULT_JOINTS),
+          'Joint names in command order (ros2_control JointGroupEffortController): '
+          'data[i] of /effort_controller/commands is the effort [N m] of joints[i]; '
+          'left hip, left knee, right hip, right knee'),
+    _spec('gui', False, 'Open the PyBullet GUI (default headless DIRECT)'),
+    _spec('command_timeout', 0.1,
+          'Longest time the last valid effort command is held before the efforts '
+          'go to zero [s, simulation time]',
+          read_only=False, minimum=0.001, maximum=10.0),
+    _spec('lockstep_timeout', 0.1,
+          'Lockstep: step without a new command after this long [s, wall clock]',
+          minimum=0.0001, maximum=10.0),
+    _spec('push_duration', 0.1,
+          'Duration of a /push wrench [s, simulation time]',
+          read_only=False, minimum=0.001, maximum=10.0),
+    _spec('real_time_factor', 1.0,
+          'Realtime mode: simulated seconds per wall-clock second [-]',
+          minimum=0.01, maximum=100.0),
+    _spec('max_catch_up_steps', 20,
+          'Realtime mode: most physics steps taken in one timer callback when '
+          'behind; the rest is dropped [steps]',
+          minimum=1, maximum=1000),
+    _spec('control_period_steps', 1,
+          'Physics steps per control period [steps]: the state topics are published '
+          'once per period, and in lockstep each command (or timeout) advances one '
+          'period; 1 = publish and exchange commands at the physics rate',
+          minimum=1, maximum=100),
+    _spec('clock_period_steps', 10,
+          'Physics steps between /clock messages [steps] (and one at every reset): '
+          'rclpy subscribes /clock in Python once per node, so 1 kHz /clock costs the '
+          "reflex's four nodes ~13 % of a core; 1 = every step",
+          minimum=1, maximum=1000),
+    _spec('diagnostics_period', 0.5,
+          'Period of /diagnostics [s, wall clock]', minimum=0.01, maximum=60.0),
+    _spec('imu_frame_id', 'imu_link', 'frame_id of /imu/data (IMU at the trunk CoM)'),
+    _spec('world_frame_id', 'world',
+          'frame_id of /sim_bridge/ground_truth, and the only frame /push accepts '
+          "(besides '')"),
+    _spec('com_frame_id', 'com', 'child_frame_id of /sim_bridge/ground_truth'),
+    _spec('initial_x', 0.0,
+          'Initial and reset perturbation: CoM x relative to the foot [m]',
+          read_only=False, minimum=-0.2, maximum=0.2),
+    _spec('initial_x_dot', 0.0,
+          'Initial and reset perturbation: CoM velocity [m/s]',
+          read_only=False, minimum=-3.0, maximum=3.0),
+    _spec('initial_theta', 0.0,
+          'Initial and reset perturbation: trunk pitch [rad]',
+          read_only=False, minimum=-1.3, maximum=1.3),
+    _spec('initial_theta_dot', 0.0,
+          'Initial and reset perturbation: trunk pitch rate [rad/s]',
+          read_only=False, minimum=-10.0, maximum=10.0),
+    _spec('imu_orientation_variance', 1e-6,
+          'Diagonal of /imu/data orientation_covariance [rad^2]; -1 = unknown',
+          read_only=False, minimum=-1.0, maximum=100.0),
+    _spec('imu_angular_velocity_variance', 1e-6,
+          'Diagonal of /imu/data angular_velocity_covariance [(rad/s)^2]; -1 = unknown',
+          read_only=False, minimum=-1.0, maximum=100.0),
+    _spec('imu_linear_acceleration_variance', 1e-4,
+          'Diagonal of /imu/data linear_acceleration_covariance [(m/s^2)^2]; '
+          '-1 = unknown',
+          read_only=False, minimum=-1.0, maximum=100.0),
 )
 
 _SPECS = {spec.name: spec for spec in BRIDGE_PARAMETERS}
@@ -172,10 +151,10 @@ def validate_parameter(name: str, value: Any) -> None:
             raise BridgeParameterError(f'{name} must be an integer, got {value!r}')
         if not math.isfinite(value):
             raise BridgeParameterError(f'{name} must be finite, got {value!r}')
-        if spec.minimum is not None and value < spec.minimum:
-            raise BridgeParameterError(f'{name} = {value!r} is below the minimum {spec.minimum}')
-        if spec.maximum is not None and value > spec.maximum:
-            raise BridgeParameterError(f'{name} = {value!r} is above the maximum {spec.maximum}')
+        if spec.low is not None and value < spec.low:
+            raise BridgeParameterError(f'{name} = {value!r} is below the minimum {spec.low}')
+        if spec.high is not None and value > spec.high:
+            raise BridgeParameterError(f'{name} = {value!r} is above the maximum {spec.high}')
     elif isinstance(default, str):
         if not isinstance(value, str):
             raise BridgeParameterError(f'{name} must be a string, got {value!r}')
@@ -259,7 +238,7 @@ class BridgeConfig:
                 'theta': self.initial_theta, 'theta_dot': self.initial_theta_dot}
 
 
-def sim_parameter_specs() -> Tuple[ParameterSpec, ...]:
+def sim_parameter_specs() -> Tuple[ParamSpec, ...]:
     """
     Return read-only specs of the robot-model parameters ``robot.*`` and ``actuators.*``.
 
@@ -277,7 +256,7 @@ def sim_parameter_specs() -> Tuple[ParameterSpec, ...]:
     specs = []
     for key, value in layout['robot'].items():
         if key == 'joint_names':
-            specs.append(ParameterSpec(
+            specs.append(_spec(
                 'robot.joint_names', value,
                 'Joint names of the robot model; must equal the `joints` parameter '
                 '(which orders the commands and /joint_states)'))
@@ -285,14 +264,14 @@ def sim_parameter_specs() -> Tuple[ParameterSpec, ...]:
         text = robot_doc.get(key, '')
         if not text or text.startswith('['):
             text = f'{key.replace("_", " ")} {text}'.strip()
-        specs.append(ParameterSpec(f'robot.{key}', value, text))
-    specs.append(ParameterSpec('actuators.mode', layout['actuators']['mode'],
-                               "Actuator model: 'sea' (series elastic) or 'ideal' "
-                               '(joint torque = command)'))
+        specs.append(_spec(f'robot.{key}', value, text))
+    specs.append(_spec('actuators.mode', layout['actuators']['mode'],
+                       "Actuator model: 'sea' (series elastic) or 'ideal' "
+                       '(joint torque = command)'))
     for joint in ('hip', 'knee'):
         for key, value in layout['actuators'][joint].items():
-            specs.append(ParameterSpec(f'actuators.{joint}.{key}', value,
-                                       f'{joint} SEA: ' + sea_doc.get(key, key)))
+            specs.append(_spec(f'actuators.{joint}.{key}', value,
+                               f'{joint} SEA: ' + sea_doc.get(key, key)))
     return tuple(specs)
 
 

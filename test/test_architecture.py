@@ -55,7 +55,7 @@ def _layer(module: str):
 
 
 def test_every_module_is_in_a_layer_or_shared():
-    shared = {'hip_reflex', 'hip_reflex.errors', 'hip_reflex._checks'}
+    shared = {'hip_reflex', 'hip_reflex.errors', 'hip_reflex._checks', 'hip_reflex.param_spec'}
     loose = [m for m in _graph('hip_reflex') if _layer(m) is None and m not in shared
              and m.split('.')[-1] not in LAYERS]
     assert loose == [], f'modules outside the layers: {loose}'

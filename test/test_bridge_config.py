@@ -24,7 +24,7 @@ def test_every_spec_is_documented_with_units_and_valid_default():
         assert len(spec.description) > 15, spec.name
         if isinstance(spec.default, (int, float)) and not isinstance(spec.default, bool):
             assert '[' in spec.description, f'{spec.name} description has no units'
-            assert spec.minimum is not None and spec.maximum is not None, spec.name
+            assert spec.low is not None and spec.high is not None, spec.name
         validate_parameter(spec.name, spec.default)
 
 

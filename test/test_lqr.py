@@ -1,7 +1,8 @@
 """Tests of lqr: Eq. (39), stability, optimality, discrete vs continuous, errors."""
 
 from hip_reflex import InvalidParameter, LipfmParams
-from hip_reflex.control.lqr import closed_loop_eigenvalues, design_lqr, lipfm_matrices, lqr_torque
+from hip_reflex.control.lqr import (closed_loop_eigenvalues, design_lqr, lipfm_matrices,
+                                    lqr_torque, saturated_law)
 import numpy as np
 import pytest
 from scipy.linalg import expm, solve_continuous_lyapunov
@@ -77,6 +78,15 @@ def test_saturated_law():
         lqr_torque([1.0, 2.0], small, 20.0)
     with pytest.raises(InvalidParameter, match='tau_max'):
         lqr_torque(gain, small, 0.0)
+
+
+def test_the_fast_saturated_law_of_the_control_path_is_the_checked_law():
+    rng = np.random.default_rng(5)
+    gain = (-1206.2, -243.3, -20.0, -18.36)
+    for _ in range(200):
+        x, x_dot, theta, rate = rng.normal(0.0, [0.02, 0.1, 0.3, 1.0])
+        assert saturated_law(gain, x, x_dot, theta, rate, 20.0) == pytest.approx(
+            lqr_torque(gain, [x, x_dot, theta, rate], 20.0), abs=1e-12)
 
 
 @pytest.mark.parametrize('q, r, match', [

@@ -377,21 +377,6 @@ def test_stale_sensors_give_the_safe_command_then_resume():
             node.destroy_node()
 
 
-def test_fast_saturated_law_equals_the_library_law():
-    from hip_reflex.control.lqr import lqr_torque
-    from hip_reflex.estimation.estimator import EstimatedState
-    from hip_reflex.model.lipfm import LipfmState
-    from hip_reflex.nodes.lqr_node import saturated_torque
-    rng = np.random.default_rng(5)
-    gain = (-1206.2, -243.3, -20.0, -18.36)
-    for _ in range(200):
-        x, x_dot, theta, rate = rng.normal(0.0, [0.02, 0.1, 0.3, 1.0])
-        est = EstimatedState(stamp=0.0, x=x, x_dot=x_dot, theta=theta, theta_dot=rate,
-                             z=0.4, z_dot=0.0)
-        assert saturated_torque(gain, est, 20.0) == pytest.approx(
-            lqr_torque(gain, LipfmState(x, x_dot, theta, rate), 20.0), abs=1e-12)
-
-
 def test_new_push_during_a_primitive_is_replanned_from_its_state(rig):
     reflex, h = rig
     model = h.model

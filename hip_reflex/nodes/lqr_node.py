@@ -3,7 +3,7 @@
 
 Saturated LQR on the LIPFM (paper Eq. 39): ``tau = clip(-K s, +-tau_max)``
 with ``s = [x, x_dot, theta, theta_dot]`` (the law of
-``hip_reflex.control.lqr.lqr_torque``, see :func:`saturated_torque`) and
+``hip_reflex.control.lqr.lqr_torque``) and
 ``K`` from the ``q`` (diagonal of Q) and ``r`` parameters
 (``hip_reflex.control.lqr.design_lqr``, recomputed when
 either changes; a Q/R that gives no stabilising gain is refused).  Knees: the
@@ -20,8 +20,9 @@ primitive covers the tick, this node publishes the Commander's STANDING
 command (the saturated LQR with the gain re-designed by the online
 identification, on the deviation from the stable orbit after a closed-loop
 hand-over); it computes no law of its own.  Its ``q`` and ``r`` give the
-Commander's configured gain.  Standalone there is no such link: the plain
-saturated LQR with the configured gain.
+Commander's configured gain.  Standalone the node ticks a Commander of its
+own with ``controller='lqr'`` (pushes ignored, no identification): the same
+code, the saturated LQR with the configured gain.
 
 Single commander: in each tick the LQR commands only if no primitive covers
 the tick.  In ``reflex_node`` it asks the generator in-process
@@ -40,9 +41,11 @@ the sensors return.
 from dataclasses import dataclass
 from typing import Callable, Optional, Tuple
 
+from hip_reflex.control.commander import Commander, CommanderConfig
 from hip_reflex.control.control_defaults import TUNED_Q, TUNED_R
-from hip_reflex.control.efforts import command_efforts, safe_efforts
-from hip_reflex.control.lqr import design_lqr, saturated_law
+from hip_reflex.control.efforts import safe_efforts
+from hip_reflex.control.lqr import design_lqr
+from hip_reflex.estimation.adaptation import AdaptationConfig
 from hip_reflex.nodes import diagnostics as diag
 from hip_reflex.nodes.commands import CommandOutput
 from hip_reflex.nodes.conversions import make_estimator, stamp_to_seconds
@@ -102,18 +105,6 @@ def lqr_config_from(values) -> LqrConfig:
     return LqrConfig(shared=shared, q=q, r=r, gain=tuple(float(k) for k in gain))
 
 
-def saturated_torque(gain, estimate, tau_max: float) -> float:
-    """
-    Return ``clip(-K s, -tau_max, tau_max)`` [N m] for the estimate (paper Eq. 39).
-
-    ``hip_reflex.control.lqr.saturated_law`` (no per-call validation: K was validated
-    once when designed); this runs in the control path of every tick.  The
-    tests check it gives the torque of ``hip_reflex.control.lqr.lqr_torque``.
-    """
-    return saturated_law(gain, estimate.x, estimate.x_dot, estimate.theta,
-                         estimate.theta_dot, tau_max)
-
-
 class LqrFallback(Node):
     """
     The LQR fallback node.
@@ -147,6 +138,7 @@ class LqrFallback(Node):
         self._remote_window = None  # (start, end) [s] of the last ~/plan
         self.stale = False
         self._last_estimate = None
+        self._own = (None, None)  # (LqrConfig, Commander) of the standalone node
         self._report_gain()
         self.diagnostics.set_level(diag.OK, 'holding balance')
         self.sensor_input = None
@@ -182,7 +174,8 @@ class LqrFallback(Node):
         Command the tick unless a primitive covers it; return whether it commanded.
 
         Composed: the Commander's command of this tick (``command_source``);
-        standalone: the saturated LQR ``clip(-K s, +-tau_max)`` (paper Eq. 39).
+        standalone: the command of its own Commander (``controller='lqr'``: the
+        saturated LQR ``clip(-K s, +-tau_max)``, paper Eq. 39).
         """
         est = tick.estimate
         self._last_estimate = est
@@ -193,10 +186,21 @@ class LqrFallback(Node):
         if self._command_source is not None:
             efforts = self._command_source().efforts  # the Commander's: one control path
         else:
-            tau = saturated_torque(config.gain, est, config.shared.lipfm.tau_max)
-            efforts = command_efforts(model, tau, est, config.shared.height_gains)
+            efforts = self._own_commander(config).tick(tick.stamp, est).efforts
         self.command.publish(efforts, model)
         return True
+
+    def _own_commander(self, config: LqrConfig) -> Commander:
+        """Return the standalone node's Commander, rebuilt when the configuration changed."""
+        if self._own[0] is not config:
+            shared = config.shared
+            commander_config = CommanderConfig(
+                controller='lqr', lqr_gain=tuple(config.gain), lqr_weights=(config.q, config.r),
+                control_period=1.0 / shared.tick.control_rate,
+                sensor_timeout=shared.tick.sensor_timeout, height_gains=shared.height_gains,
+                adaptation=AdaptationConfig(enabled=False))
+            self._own = (config, Commander(shared.model, commander_config, shared.lipfm))
+        return self._own[1]
 
     def finish_tick(self) -> None:
         """Work after the command is out (none)."""

@@ -14,103 +14,17 @@ Every node declares its parameters through :class:`ValidatedParameters`:
    ``ValueError`` from it refuses the change with a reason naming the
    parameter(s), and the old values (and config) are kept.
 
-The parameter *tables* (``ROBOT_SPECS``, ``TICK_SPECS`` ...) are plain data,
-so the YAML file, the docs and the tests can all be checked against them.
+The parameter *tables* (``ROBOT_SPECS``, ``TICK_SPECS`` ...) are plain data
+(:class:`hip_reflex.param_spec.ParamSpec`, re-exported here), so the YAML
+file, the docs and the tests can all be checked against them.
 """
 
 from dataclasses import dataclass
-import math
 from typing import Any, Callable, Dict, Mapping, Optional, Sequence, Tuple
 
-from hip_reflex.errors import InvalidInput
 from hip_reflex.model.robot_model import JOINT_ROLES, RobotModel
-from rcl_interfaces.msg import (
-    FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult)
-
-# Largest value accepted by an unbounded-above range (FloatingPointRange needs a number).
-_BIG = 1.0e9
-
-
-class ParameterRejected(InvalidInput):
-    """A parameter value (or a combination of them) is not acceptable."""
-
-
-@dataclass(frozen=True)
-class ParamSpec:
-    """
-    One ROS parameter: name, default, documentation and admissible range.
-
-    Attributes
-    ----------
-    name : str
-        Parameter name (dots for groups, e.g. ``detection.s_enter``).
-    default : Any
-        Default value; its Python type fixes the ROS parameter type (floats
-        must be written with a decimal point, in code and in YAML).
-    description : str
-        What it is; the units are appended from ``units``.
-    units : str
-        SI units, ``'-'`` when dimensionless.
-    low, high : float or int, optional
-        Inclusive range for scalar numbers (``None``: unbounded on that side).
-    length : int, optional
-        Required length for array parameters.
-
-    """
-
-    name: str
-    default: Any
-    description: str
-    units: str = '-'
-    low: Optional[float] = None
-    high: Optional[float] = None
-    length: Optional[int] = None
-
-    def descriptor(self) -> ParameterDescriptor:
-        """Build the rclpy ParameterDescriptor: description with units, and range."""
-        text = f'{self.description} [{self.units}]'
-        if self.low is not None or self.high is not None:
-            text += f' (range {self.low if self.low is not None else "-inf"} .. ' \
-                f'{self.high if self.high is not None else "inf"})'
-        descriptor = ParameterDescriptor(name=self.name, description=text)
-        if isinstance(self.default, bool):
-            return descriptor
-        if isinstance(self.default, float):
-            descriptor.floating_point_range = [FloatingPointRange(
-                from_value=float(self.low if self.low is not None else -_BIG),
-                to_value=float(self.high if self.high is not None else _BIG), step=0.0)]
-        elif isinstance(self.default, int):
-            descriptor.integer_range = [IntegerRange(
-                from_value=int(self.low if self.low is not None else -2**31),
-                to_value=int(self.high if self.high is not None else 2**31 - 1), step=1)]
-        return descriptor
-
-    def check(self, value: Any) -> None:
-        """Validate one value on its own; raise ParameterRejected naming the parameter."""
-        if isinstance(self.default, float):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value):
-                raise ParameterRejected(f'{self.name} must be a finite number, got {value!r}')
-            self._check_range(value)
-        elif isinstance(self.default, int) and not isinstance(self.default, bool):
-            self._check_range(value)
-        elif isinstance(self.default, (list, tuple)):
-            values = list(value)
-            if self.length is not None and len(values) != self.length:
-                raise ParameterRejected(
-                    f'{self.name} must have {self.length} entries, got {len(values)}')
-            for item in values:
-                if isinstance(item, float) and not math.isfinite(item):
-                    raise ParameterRejected(f'{self.name} entries must be finite, got {value!r}')
-                if isinstance(item, float):
-                    self._check_range(item)
-
-    def _check_range(self, value: float) -> None:
-        if self.low is not None and value < self.low:
-            raise ParameterRejected(f'{self.name} must be >= {self.low}, got {value!r}')
-        if self.high is not None and value > self.high:
-            raise ParameterRejected(f'{self.name} must be <= {self.high}, got {value!r}')
-
+from hip_reflex.param_spec import ParameterRejected, ParamSpec
+from rcl_interfaces.msg import SetParametersResult
 
 # --------------------------------------------------------------------------- tables
 #: The robot model, shared by every node (YAML section ``/**``). ``field`` of
