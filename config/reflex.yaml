@@ -31,6 +31,12 @@
       stiffness: 400.0        # [1/s^2]
       damping: 40.0           # [1/s]
     margin_warn: 0.2          # [-] WARN when 1 - |S0|/Phi is below this
+    # The IMU: its frame (samples in another frame are rejected; '' = not checked)
+    # and its mounting on the trunk, roll/pitch/yaw of the IMU frame in the trunk
+    # frame (x forward, y left, z up). Pitch is read whatever the heading.
+    imu:
+      frame_id: imu_link
+      mounting_rpy: [0.0, 0.0, 0.0]   # [rad]
     # Control tick (nodes that read the sensors).
     control_rate: 1000.0      # [Hz] upper bound of the command rate
     sensor_timeout: 0.05      # [s] sensor silence that means STALE

@@ -4,6 +4,7 @@ import math
 
 from hip_reflex.estimation.estimator import (EstimatedState, Estimator, EstimatorConfig, ImuSample,
                                              JointSample, REJECT_REASONS)
+from hip_reflex.estimation.imu_frame import mounting_quaternion
 from hip_reflex.model import leg_kinematics as lk
 from hip_reflex.model.robot_model import RobotModel
 from hypothesis import given, settings
@@ -79,16 +80,80 @@ def test_lipfm_state():
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.floats(-1.55, 1.55), st.floats(-math.pi, math.pi), st.floats(-0.2, 0.2))
-def test_pitch_robust_to_roll_and_yaw(theta, roll, yaw):
-    est = Estimator(MODEL)
+@given(st.floats(-3.1, 3.1), st.floats(-1.5, 1.5), st.floats(-math.pi, math.pi),
+       st.floats(-2.0, 2.0), st.floats(-2.0, 2.0), st.floats(-2.0, 2.0))
+def test_pitch_and_rate_exact_for_any_heading_and_roll(theta, roll, yaw, yaw_rate,
+                                                       pitch_rate, roll_rate):
+    """A real IMU's heading is arbitrary: the pitch and its rate must not depend on it."""
     quat = pitch_quaternion(theta, roll, yaw)
-    assert est.update_imu(ImuSample(0.0, quat, (0.0, 0.0, 0.0)))
+    # Body rates of the ZYX angle rates (independent kinematics, scipy's rotation above).
+    omega = (roll_rate - yaw_rate * math.sin(theta),
+             pitch_rate * math.cos(roll) + yaw_rate * math.cos(theta) * math.sin(roll),
+             -pitch_rate * math.sin(roll) + yaw_rate * math.cos(theta) * math.cos(roll))
+    est = Estimator(MODEL)
+    assert est.update_imu(ImuSample(0.0, quat, omega))
     assert est.update_joints(joints(0.0))
-    # Independent of roll; yaw enters at second order: tan(theta') = tan(theta) / cos(yaw).
-    expected = math.atan2(math.sin(theta), math.cos(yaw) * math.cos(theta))
-    assert est.state.theta == pytest.approx(expected, abs=1e-12)
-    assert abs(est.state.theta - theta) <= 0.5 * yaw * yaw + 1e-12
+    assert math.remainder(est.state.theta - theta, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+    if abs(math.cos(theta)) > 1e-6:
+        assert est.state.theta_dot == pytest.approx(pitch_rate, abs=1e-6)
+
+
+def test_pitch_at_a_heading_of_90_degrees_is_the_pitch():
+    # The yaw-only formula atan2(-R20, R00) reads 90 degrees here.
+    est = Estimator(MODEL)
+    assert est.update_imu(ImuSample(0.0, pitch_quaternion(0.1, 0.0, math.pi / 2),
+                                    (0.0, 0.3, 0.0)))
+    assert est.update_joints(joints(0.0))
+    assert est.state.theta == pytest.approx(0.1, abs=1e-12)
+    assert est.state.theta_dot == pytest.approx(0.3, abs=1e-12)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-1.2, 1.2), st.floats(-math.pi, math.pi), st.floats(-0.6, 0.6),
+       st.floats(-0.6, 0.6), st.floats(-math.pi, math.pi), st.floats(-2.0, 2.0))
+def test_a_mounted_imu_gives_the_trunk_pitch_and_rate(theta, yaw, m_roll, m_pitch, m_yaw,
+                                                      pitch_rate):
+    """The IMU frame rotated in the trunk (``imu.mounting_rpy``): the trunk's angles come out."""
+    mounting = mounting_quaternion(m_roll, m_pitch, m_yaw)
+    mount = Rotation.from_euler('ZYX', [m_yaw, m_pitch, m_roll])
+    if mounting is None:  # no rotation
+        assert (m_roll, m_pitch, m_yaw) == (0.0, 0.0, 0.0)
+    else:
+        assert mounting == pytest.approx(tuple(mount.as_quat()), abs=1e-12)
+    trunk = Rotation.from_euler('ZYX', [yaw, theta, 0.0])
+    q_imu = tuple((trunk * mount).as_quat())
+    omega_imu = tuple(mount.inv().apply([0.0, pitch_rate, 0.0]))
+    est = Estimator(MODEL, EstimatorConfig(imu_mounting=mounting))
+    assert est.update_imu(ImuSample(0.0, q_imu, omega_imu))
+    assert est.update_joints(joints(0.0))
+    assert est.state.theta == pytest.approx(theta, abs=1e-9)
+    assert est.state.theta_dot == pytest.approx(pitch_rate, abs=1e-9)
+    # Read as if unmounted, the same sample gives another pitch: the parameter matters.
+    plain = Estimator(MODEL)
+    assert plain.update_imu(ImuSample(0.0, q_imu, omega_imu))
+    assert plain.update_joints(joints(0.0))
+    if abs(m_pitch) > 0.05 and abs(m_roll) < 0.01 and abs(m_yaw) < 0.01:
+        assert abs(plain.state.theta - theta) > 0.04
+
+
+def test_an_imu_sample_in_another_frame_is_rejected_and_counted():
+    est = Estimator(MODEL, EstimatorConfig(imu_frame_id='imu_link'))
+    assert not est.update_imu(ImuSample(0.0, pitch_quaternion(0.0), (0.0, 0.0, 0.0),
+                                        frame_id='base_link'))
+    assert est.last_rejection == 'wrong_frame'
+    assert est.rejection_counts()['wrong_frame'] == 1
+    assert est.update_imu(ImuSample(0.0, pitch_quaternion(0.0), (0.0, 0.0, 0.0),
+                                    frame_id='imu_link'))
+    # Not checked: no expected frame, or a sample without one.
+    assert Estimator(MODEL).update_imu(ImuSample(0.0, pitch_quaternion(0.0), (0.0, 0.0, 0.0),
+                                                 frame_id='anything'))
+
+
+@pytest.mark.parametrize('bad', [(0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 2.0),
+                                 (0.0, 0.0, float('nan'), 1.0)])
+def test_the_mounting_must_be_a_unit_quaternion(bad):
+    with pytest.raises(ValueError, match='imu_mounting'):
+        EstimatorConfig(imu_mounting=bad)
 
 
 @pytest.mark.parametrize('theta', [1.5, -1.5, 1.7, 2.5, -3.0])

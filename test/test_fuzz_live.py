@@ -48,7 +48,8 @@ DEFECTS = {  # kind -> the estimator's reason
     'missing': 'missing_joint', 'duplicate': 'duplicate_joint', 'huge_angle': 'out_of_range',
     'old_joints': 'stale_stamp', 'zero_quat': 'bad_quaternion',
     'scaled_quat': 'bad_quaternion', 'nan_gyro': 'non_finite', 'huge_gyro': 'out_of_range',
-    'old_imu': 'stale_stamp', 'future_joints': 'future_stamp', 'future_imu': 'future_stamp'}
+    'old_imu': 'stale_stamp', 'future_joints': 'future_stamp', 'future_imu': 'future_stamp',
+    'wrong_frame': 'wrong_frame'}
 
 
 @pytest.fixture(scope='module', autouse=True)
@@ -62,10 +63,12 @@ def ros():
 def garbage(kind, joints, rng):
     """Return ``(topic, message)``: a copy of the bridge's joint state with one defect."""
     stamp = joints.header.stamp
-    if kind.endswith('quat') or kind in ('nan_gyro', 'huge_gyro', 'old_imu', 'future_imu'):
+    if kind.endswith('quat') or kind in ('nan_gyro', 'huge_gyro', 'old_imu', 'future_imu',
+                                         'wrong_frame'):
         imu = Imu()
         imu.header.stamp = stamp
-        imu.header.frame_id = MARK
+        # The IMU frame of the robot; the defect 'wrong_frame' is an IMU in another frame.
+        imu.header.frame_id = MARK if kind == 'wrong_frame' else 'imu_link'
         imu.orientation.w = 1.0
         imu.linear_acceleration.z = 9.81
         if kind == 'zero_quat':

@@ -429,3 +429,20 @@ def test_one_clock_subscription_serves_all_four_nodes():
         h.close()
         for node in reflex.nodes():
             node.destroy_node()
+
+
+def test_an_imu_in_another_frame_is_rejected_and_reported(rig):
+    """A wrongly configured IMU frame: no tick on its samples, the reason in the diagnostics."""
+    reflex, h = rig
+    from hip_reflex.nodes.synthetic import sensor_messages
+    assert len(h.tick(0.0)) == 1
+    joints, imu = sensor_messages(h.model, DT)
+    imu.header.frame_id = 'base_link'  # imu.frame_id is imu_link
+    assert h.tick(DT, joints=joints, imu=imu, expect_command=False) == []
+    assert reflex.sensor_input.estimator.rejection_counts()['wrong_frame'] == 1
+
+    def counted():
+        status = h.last_status('reflex_node')
+        return status is not None and status_values(status).get('rejected_wrong_frame') == '1'
+    assert h.spin_until(counted, 3.0), status_values(h.last_status('reflex_node'))
+    assert len(h.tick(2 * DT)) == 1  # its own frame again: ticks

@@ -6,15 +6,12 @@ ROS-free: the node converts ``sensor_msgs/JointState`` into
 feeds them to :class:`Estimator`.  The estimate combines the latest accepted
 sample of each stream:
 
-* trunk pitch ``theta`` from the IMU quaternion (trunk to world).  The planar
-  pitch is the angle of the trunk's forward axis in the world x-z plane,
-  ``theta = atan2(-R[2, 0], R[0, 0])`` with ``R`` the rotation matrix.  For
-  ``R = Rz(yaw) Ry(pitch) Rx(roll)`` this is ``atan2(sin(pitch),
-  cos(yaw) cos(pitch))``: independent of roll, second order in yaw, invariant
-  to the quaternion's norm, and valid over the whole circle (a naive Euler
-  ``asin(2 (w y - x z))`` clips near 90 degrees when ``|q|`` is slightly above
-  1 and folds back beyond 90 degrees);
-* pitch rate ``theta_dot`` from the gyro y axis (trunk frame);
+* trunk pitch ``theta`` and its rate ``theta_dot`` from the IMU quaternion
+  and gyro, independent of the heading (yaw) and of roll, through the IMU's
+  mounting (:mod:`hip_reflex.estimation.imu_frame`: ``theta = atan2(-R[2, 0],
+  sqrt(R[2, 1]^2 + R[2, 2]^2))``, ``theta_dot = omega_y cos(roll) - omega_z
+  sin(roll)``); the sample's ``frame_id`` is checked against the configured
+  IMU frame;
 * ``x, x_dot, z, z_dot``: the whole-robot CoM relative to the stance foot from
   :mod:`hip_reflex.model.leg_kinematics`, with hip and knee angles and rates
   averaged over the two legs (they move alike); ``z`` is above the ground.
@@ -35,8 +32,9 @@ from here too).
 
 from dataclasses import dataclass
 import math
-from typing import Dict, Optional
+from typing import Dict, Optional, Tuple
 
+from hip_reflex.estimation.imu_frame import trunk_pitch_and_rate
 from hip_reflex.estimation.sample_checks import (_all_finite, _floats, _Reject, _stamp,
                                                  REJECT_REASONS)
 from hip_reflex.estimation.samples import EstimatedState, ImuSample, JointSample
@@ -62,6 +60,13 @@ class EstimatorConfig:
         Largest plausible |joint rate| and |gyro rate| [rad/s].
     rolling_foot : bool
         Add the rolling foot's centre velocity to ``x_dot`` (see module docstring).
+    imu_frame_id : str or None
+        The IMU's frame: a sample with another ``frame_id`` is rejected
+        (``wrong_frame``); None or ``''``: not checked.
+    imu_mounting : tuple of 4 float or None
+        Unit quaternion ``(x, y, z, w)`` of the IMU frame in the trunk frame
+        (:func:`hip_reflex.estimation.imu_frame.mounting_quaternion`); None:
+        the IMU frame is the trunk frame.
 
     """
 
@@ -70,6 +75,8 @@ class EstimatorConfig:
     max_abs_position: float = 100.0
     max_abs_rate: float = 1000.0
     rolling_foot: bool = True
+    imu_frame_id: Optional[str] = None
+    imu_mounting: Optional[Tuple[float, float, float, float]] = None
 
     def __post_init__(self):
         for name in ('quaternion_tolerance', 'max_abs_position', 'max_abs_rate'):
@@ -85,6 +92,16 @@ class EstimatorConfig:
                                 or not math.isfinite(tol) or tol < 0.0):
             raise ValueError(
                 f'EstimatorConfig.future_tolerance must be None or finite >= 0, got {tol!r}')
+        if self.imu_frame_id is not None and not isinstance(self.imu_frame_id, str):
+            raise ValueError(
+                f'EstimatorConfig.imu_frame_id must be a str or None, got {self.imu_frame_id!r}')
+        mount = self.imu_mounting
+        if mount is not None:
+            if (len(mount) != 4 or not all(isinstance(v, float) and math.isfinite(v)
+                                           for v in mount)
+                    or abs(math.sqrt(sum(v * v for v in mount)) - 1.0) > 1e-9):
+                raise ValueError('EstimatorConfig.imu_mounting must be a unit quaternion of 4 '
+                                 f'finite floats (x, y, z, w), got {mount!r}')
 
 
 class Estimator:
@@ -148,6 +165,11 @@ class Estimator:
                 self._counts[rejection.reason] += 1
                 self._state = None
         return self._state
+
+    @property
+    def config(self) -> EstimatorConfig:
+        """Return the validation settings (and the IMU's frame and mounting)."""
+        return self._config
 
     @property
     def last_joint_stamp(self) -> Optional[float]:
@@ -309,10 +331,13 @@ class Estimator:
             raise _Reject('bad_quaternion')
         if max(map(abs, rates)) > self._config.max_abs_rate:
             raise _Reject('out_of_range')
-        # Trunk forward axis in world: -R[2, 0] = 2 (w y - x z),
-        # R[0, 0] = w^2 + x^2 - y^2 - z^2 (both scaled by |q|^2, which atan2 ignores).
-        theta = math.atan2(2.0 * (qw * qy - qx * qz), qw * qw + qx * qx - qy * qy - qz * qz)
-        return stamp, theta, rates[1]
+        expected = self._config.imu_frame_id
+        if expected and sample.frame_id is not None and sample.frame_id != expected:
+            raise _Reject('wrong_frame')
+        # Any heading, small roll, the IMU's mounting (hip_reflex.estimation.imu_frame).
+        theta, theta_dot = trunk_pitch_and_rate((qx, qy, qz, qw), rates,
+                                                self._config.imu_mounting)
+        return stamp, theta, theta_dot
 
     def _check_time(self, stamp, last, now):
         if last is not None and stamp < last[0]:

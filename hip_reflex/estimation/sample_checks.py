@@ -23,6 +23,7 @@ REJECT_REASONS = (
     'out_of_range',     # a finite but implausible value (beyond the configured maxima)
     'stale_stamp',      # older than the last accepted sample of the same stream
     'future_stamp',     # later than ``now`` + tolerance (only when ``now`` is given)
+    'wrong_frame',      # an IMU sample whose frame_id is not the configured IMU frame
 )
 
 

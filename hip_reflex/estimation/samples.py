@@ -8,7 +8,7 @@ height hold needs.
 """
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Optional, Sequence
 
 
 @dataclass(frozen=True)
@@ -41,18 +41,20 @@ class JointSample:
 @dataclass(frozen=True)
 class ImuSample:
     """
-    One ``sensor_msgs/Imu`` as plain data (IMU frame = trunk frame).
+    One ``sensor_msgs/Imu`` as plain data, in the IMU's frame.
 
     Attributes
     ----------
     stamp : float
         Header stamp [s].
     orientation_xyzw : sequence of 4 float
-        Trunk-to-world quaternion (x, y, z, w).
+        IMU-to-world quaternion (x, y, z, w); any heading.
     angular_velocity : sequence of 3 float
-        Angular velocity in the trunk frame [rad/s].
+        Angular velocity in the IMU frame [rad/s].
     linear_acceleration : sequence of 3 float
-        Specific force in the trunk frame [m/s^2] (checked, not used).
+        Specific force in the IMU frame [m/s^2] (checked, not used).
+    frame_id : str or None
+        The message's ``header.frame_id`` (None: not given, not checked).
 
     """
 
@@ -60,6 +62,7 @@ class ImuSample:
     orientation_xyzw: Sequence[float]
     angular_velocity: Sequence[float]
     linear_acceleration: Sequence[float] = (0.0, 0.0, 0.0)
+    frame_id: Optional[str] = None
 
 
 @dataclass(frozen=True)

@@ -121,7 +121,7 @@ class DisturbanceClassifier(Node):
         self.sensor_input = None
         if standalone:
             self.sensor_input = SensorInput(
-                self, make_estimator(self.config.shared.model), lambda: self.config.shared.tick,
+                self, make_estimator(self.config.shared), lambda: self.config.shared.tick,
                 self.diagnostics, self._standalone_tick, self.on_stale, self.on_resume)
 
     @property
@@ -132,7 +132,7 @@ class DisturbanceClassifier(Node):
     def _on_config(self, config: ClassifierConfig) -> None:
         self._detector = self._make_detector(config)
         if self.sensor_input is not None:
-            self.sensor_input.set_estimator(make_estimator(config.shared.model))
+            self.sensor_input.set_estimator(make_estimator(config.shared))
             self.sensor_input.restart_watchdog()
 
     def disturbance_subscribers(self) -> int:

@@ -14,7 +14,6 @@ from typing import Optional
 
 from hip_reflex.estimation.estimator import Estimator, EstimatorConfig, ImuSample, JointSample
 from hip_reflex.estimation.stamp_reference import STREAM_TOLERANCE
-from hip_reflex.model.robot_model import RobotModel
 from hip_reflex.nodes.layouts import labelled_array, LabelledArray, STATE_LABELS
 from rclpy.duration import Duration
 from rclpy.time import Time
@@ -55,20 +54,25 @@ def joint_sample_from_msg(msg) -> JointSample:
 def imu_sample_from_msg(msg) -> ImuSample:
     """Copy a ``sensor_msgs/Imu`` into an :class:`ImuSample`."""
     q, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
-    return ImuSample(stamp=stamp_to_seconds(msg.header.stamp),
+    header = msg.header
+    return ImuSample(stamp=stamp_to_seconds(header.stamp),
                      orientation_xyzw=(q.x, q.y, q.z, q.w),
                      angular_velocity=(w.x, w.y, w.z),
-                     linear_acceleration=(a.x, a.y, a.z))
+                     linear_acceleration=(a.x, a.y, a.z), frame_id=header.frame_id)
 
 
-def make_estimator(model: RobotModel) -> Estimator:
+def make_estimator(shared) -> Estimator:
     """
-    Return a fresh estimator for ``model``.
+    Return a fresh estimator for a node's shared configuration.
 
-    Its future-stamp tolerance is ``STREAM_TOLERANCE``: the nodes check each
-    stream against its own time base (``hip_reflex.estimation.stamp_reference``).
+    ``shared`` is a :class:`hip_reflex.nodes.shared.SharedConfig`: the robot
+    model, the IMU's frame and mounting.  Its future-stamp tolerance is
+    ``STREAM_TOLERANCE``: the nodes check each stream against its own time
+    base (``hip_reflex.estimation.stamp_reference``).
     """
-    return Estimator(model, EstimatorConfig(future_tolerance=STREAM_TOLERANCE))
+    return Estimator(shared.model, EstimatorConfig(
+        future_tolerance=STREAM_TOLERANCE, imu_frame_id=shared.imu_frame_id or None,
+        imu_mounting=shared.imu_mounting))
 
 
 def state_to_msg(stamp: float, estimate, stable_offset: float,

@@ -130,7 +130,7 @@ class PrimitiveGenerator(Node):
         if standalone:
             config = self.parameters.config.shared
             self.sensor_input = SensorInput(
-                self, make_estimator(config.model), lambda: self.config.shared.tick,
+                self, make_estimator(config), lambda: self.config.shared.tick,
                 self.diagnostics, self._standalone_tick, self.on_stale)
             self.create_subscription(Float64MultiArray, '/disturbance_classifier/disturbance',
                                      self._on_disturbance_msg,
@@ -171,7 +171,7 @@ class PrimitiveGenerator(Node):
 
     def _on_config(self, config: GeneratorConfig) -> None:
         if self.sensor_input is not None:
-            self.sensor_input.set_estimator(make_estimator(config.shared.model))
+            self.sensor_input.set_estimator(make_estimator(config.shared))
             self.sensor_input.restart_watchdog()
 
     # ------------------------------------------------------------------ Commander

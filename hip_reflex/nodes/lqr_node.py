@@ -150,7 +150,7 @@ class LqrFallback(Node):
             self.create_subscription(JointTrajectory, '/primitive_generator/plan',
                                      self._on_plan, latched)
             self.sensor_input = SensorInput(
-                self, make_estimator(self.config.shared.model), lambda: self.config.shared.tick,
+                self, make_estimator(self.config.shared), lambda: self.config.shared.tick,
                 self.diagnostics, self.step, self.on_stale, self.on_resume)
 
     @property
@@ -162,7 +162,7 @@ class LqrFallback(Node):
         self._report_gain()
         self.get_logger().info(f'LQR gain recomputed: K = {list(config.gain)}')
         if self.sensor_input is not None:
-            self.sensor_input.set_estimator(make_estimator(config.shared.model))
+            self.sensor_input.set_estimator(make_estimator(config.shared))
             self.sensor_input.restart_watchdog()
 
     def _report_gain(self) -> None:

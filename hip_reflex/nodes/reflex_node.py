@@ -60,7 +60,7 @@ class ReflexNode(Node):
         self.tick_log = None
         self._ignore_until = None  # [s] ticks stamped at or before are dropped
         self.sensor_input = SensorInput(
-            self, make_estimator(self.parameters.config.model),
+            self, make_estimator(self.parameters.config),
             lambda: self.parameters.config.tick, self.diagnostics, self._on_tick,
             self._on_stale, self._on_resume)
         self.diagnostics.set_level(diag.OK, 'running')
@@ -87,7 +87,7 @@ class ReflexNode(Node):
         return [self, self.classifier, self.generator, self.lqr]
 
     def _on_config(self, config) -> None:
-        self.sensor_input.set_estimator(make_estimator(config.model))
+        self.sensor_input.set_estimator(make_estimator(config))
         self.sensor_input.restart_watchdog()
 
     def ignore_ticks_until(self, stamp) -> None:

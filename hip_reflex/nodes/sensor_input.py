@@ -222,6 +222,11 @@ class SensorInput:
         clock = self._clock_now()
         reference = self._imu_reference
         if not self._estimator.update_imu(sample, now=reference.now(clock)):
+            if self._estimator.last_rejection == 'wrong_frame':
+                self._node.get_logger().warning(
+                    f'dropped /imu/data in frame {sample.frame_id!r}: imu.frame_id is '
+                    f'{self._estimator.config.imu_frame_id!r} (set it, or its mounting_rpy, '
+                    'to the IMU on this robot)', throttle_duration_sec=5.0)
             self._rejected(reference)
             if self._waiting_stamp is not None:  # the waiting tick's IMU sample is bad
                 self._waiting_stamp = None

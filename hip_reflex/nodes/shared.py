@@ -15,9 +15,11 @@ YAML; ``tau_max`` and ``gravity`` come from the robot model.
 """
 
 from dataclasses import dataclass
-from typing import Any, Mapping, Tuple
+import math
+from typing import Any, Mapping, Optional, Tuple
 
 from hip_reflex.control.control_defaults import IDENTIFIED
+from hip_reflex.estimation.imu_frame import mounting_quaternion
 from hip_reflex.model.lipfm import LipfmParams
 from hip_reflex.model.robot_model import RobotModel
 from hip_reflex.model.virtual_leg import HeightGains
@@ -40,6 +42,11 @@ SHARED_SPECS: Tuple[ParamSpec, ...] = ROBOT_SPECS + LIPFM_SPECS + (
     ParamSpec('height_hold.damping', 40.0, 'CoM height hold damping k_d', '1/s', 0.0, 1.0e4),
     ParamSpec('margin_warn', 0.2, 'Capture margin 1 - |S0|/Phi below which a push is '
               'reported as WARN', '-', 0.0, 1.0),
+    ParamSpec('imu.frame_id', 'imu_link', 'frame_id of /imu/data; a sample in another '
+              "frame is rejected (wrong_frame); '': not checked", '-'),
+    ParamSpec('imu.mounting_rpy', [0.0, 0.0, 0.0], 'Roll, pitch, yaw (ZYX) of the IMU '
+              'frame in the trunk frame (x forward, y left, z up)', 'rad', -math.pi, math.pi,
+              length=3),
 ) + TICK_SPECS
 
 
@@ -61,6 +68,10 @@ class SharedConfig:
         WARN threshold on the capture margin [-].
     tick : TickConfig
         Rate bound and sensor timeout.
+    imu_frame_id : str
+        The expected ``frame_id`` of ``/imu/data`` (``''``: not checked).
+    imu_mounting : tuple of 4 float or None
+        Quaternion of the IMU frame in the trunk frame (None: the same frame).
 
     """
 
@@ -69,6 +80,8 @@ class SharedConfig:
     height_gains: HeightGains
     margin_warn: float
     tick: TickConfig
+    imu_frame_id: str = 'imu_link'
+    imu_mounting: Optional[Tuple[float, float, float, float]] = None
 
 
 def shared_config_from(values: Mapping[str, Any]) -> SharedConfig:
@@ -83,6 +96,9 @@ def shared_config_from(values: Mapping[str, Any]) -> SharedConfig:
         raise ParameterRejected(f'lipfm: {exc}') from exc
     gains = HeightGains(float(values['height_hold.stiffness']),
                         float(values['height_hold.damping']))
+    roll, pitch, yaw = (float(v) for v in values['imu.mounting_rpy'])
     return SharedConfig(model=model, lipfm=lipfm, height_gains=gains,
                         margin_warn=float(values['margin_warn']),
-                        tick=tick_config_from(values))
+                        tick=tick_config_from(values),
+                        imu_frame_id=str(values['imu.frame_id']),
+                        imu_mounting=mounting_quaternion(roll, pitch, yaw))
