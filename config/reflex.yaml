@@ -41,7 +41,7 @@
     control_rate: 1000.0      # [Hz] upper bound of the command rate
     sensor_timeout: 0.05      # [s] sensor silence that means STALE
 
-disturbance_classifier:
+/**/disturbance_classifier:
   ros__parameters:
     detection:                # hip_reflex.estimation.detector (hysteresis: clear < trigger)
       s_trigger: 0.03         # [m/s] |S| that means a push
@@ -60,7 +60,7 @@ disturbance_classifier:
       theta_tol: 0.01         # [rad] |theta0| counted as upright
       theta_dot_tol: 0.05     # [rad/s] |theta_dot0| counted as at rest
 
-primitive_generator:
+/**/primitive_generator:
   ros__parameters:
     # closed_loop (default) | tracking | replan | open_loop | pratt | lqr; takes
     # effect between pushes.
@@ -88,7 +88,7 @@ primitive_generator:
     best_effort_duration: 0.5  # [s] longest single bang for an unrecoverable push
     unrecoverable_exit_s: 0.01  # [m/s] best effort ends once |S| is below
 
-lqr_fallback:
+/**/lqr_fallback:
   ros__parameters:
     # Q = diag(q) for [x, x_dot, theta, theta_dot], R = r (paper Eq. 39): the
     # tuned weights (control_defaults.TUNED_Q, TUNED_R; docs/control.md).

@@ -1,7 +1,7 @@
 # Simulated SEA biped (sim_bridge). Robot and actuator values are read by
 # sim_bridge.config.SimConfig.from_yaml; the sim_bridge node adds its own
 # parameters to this section. Units SI; see docs/simulation.md.
-sim_bridge:
+/**/sim_bridge:
   ros__parameters:
     robot:
       trunk_mass: 20.0            # [kg] paper section 5

@@ -16,11 +16,12 @@ from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-# (launch argument, default, description); the topics the reflex uses.
+# (launch argument, default, description); the topics the reflex uses, relative to its
+# namespace (included under a PushRosNamespace, the defaults follow the robot's namespace).
 ARGUMENTS = (
-    ('joint_states_topic', '/joint_states', 'sensor_msgs/JointState input'),
-    ('imu_topic', '/imu/data', 'sensor_msgs/Imu input'),
-    ('commands_topic', '/effort_controller/commands', 'std_msgs/Float64MultiArray output'),
+    ('joint_states_topic', 'joint_states', 'sensor_msgs/JointState input'),
+    ('imu_topic', 'imu/data', 'sensor_msgs/Imu input'),
+    ('commands_topic', 'effort_controller/commands', 'std_msgs/Float64MultiArray output'),
     ('use_sim_time', 'false', 'use /clock (true with the simulator)'),
 )
 
@@ -36,7 +37,7 @@ def generate_launch_description():
         package='hip_reflex', executable='reflex_node', output='screen',
         parameters=[LaunchConfiguration('params_file'),
                     {'use_sim_time': LaunchConfiguration('use_sim_time')}],
-        remappings=[('/joint_states', LaunchConfiguration('joint_states_topic')),
-                    ('/imu/data', LaunchConfiguration('imu_topic')),
-                    ('/effort_controller/commands', LaunchConfiguration('commands_topic'))])
+        remappings=[('joint_states', LaunchConfiguration('joint_states_topic')),
+                    ('imu/data', LaunchConfiguration('imu_topic')),
+                    ('effort_controller/commands', LaunchConfiguration('commands_topic'))])
     return LaunchDescription(arguments + [reflex])

@@ -276,7 +276,13 @@ class SimConfig:
 
     @classmethod
     def from_yaml(cls, path) -> 'SimConfig':
-        """Load ``sim_bridge: ros__parameters: {robot: ..., actuators: ...}``."""
+        """
+        Load ``sim_bridge: ros__parameters: {robot: ..., actuators: ...}``.
+
+        The section may be keyed for any namespace (``/**/sim_bridge:``, as
+        ``config/sim.yaml`` is, or ``/robot1/sim_bridge:``): the first key whose
+        last name is ``sim_bridge``.
+        """
         import yaml
         path = Path(path)
         try:
@@ -285,8 +291,9 @@ class SimConfig:
             raise SimConfigError(f'cannot read config file {str(path)!r}: {exc}') from exc
         data = yaml.safe_load(text) or {}
         try:
-            params = data['sim_bridge']['ros__parameters']
-        except (KeyError, TypeError) as exc:
+            key = next(k for k in data if str(k).rstrip('/').split('/')[-1] == 'sim_bridge')
+            params = data[key]['ros__parameters']
+        except (StopIteration, KeyError, TypeError) as exc:
             raise SimConfigError(
                 f'{str(path)!r} has no sim_bridge: ros__parameters: section') from exc
         return cls.from_dict(params)

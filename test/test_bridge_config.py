@@ -90,7 +90,7 @@ def test_sim_yaml_node_section_matches_the_defaults():
     import yaml
     from pathlib import Path
     path = Path(__file__).resolve().parents[1] / 'config' / 'sim.yaml'
-    params = yaml.safe_load(path.read_text())['sim_bridge']['ros__parameters']
+    params = yaml.safe_load(path.read_text())['/**/sim_bridge']['ros__parameters']
     node_values = {k: v for k, v in params.items() if k not in ('robot', 'actuators')}
     assert BridgeConfig.from_parameters(node_values) == BridgeConfig()
     assert set(node_values) == {s.name for s in BRIDGE_PARAMETERS}

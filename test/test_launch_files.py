@@ -96,7 +96,13 @@ def test_referenced_executables_and_files_are_installed(path):
         assert (SHARE / 'config' / name).read_text() == (REPO / 'config' / name).read_text()
 
 
-def test_reflex_launch_remaps_the_design_topics():
+def test_reflex_launch_remaps_the_interface_topics_relative_to_the_namespace():
     source = (REPO / 'launch' / 'reflex.launch.py').read_text()
-    for topic in ('/joint_states', '/imu/data', '/effort_controller/commands'):
+    for topic in ('joint_states', 'imu/data', 'effort_controller/commands'):
         assert f"('{topic}', LaunchConfiguration(" in source, topic
+
+
+def test_the_simulation_launch_puts_a_robot_and_its_clock_under_one_namespace():
+    source = (REPO / 'launch' / 'sim_push_recovery.launch.py').read_text()
+    assert source.count("namespace=LaunchConfiguration('namespace')") == 2
+    assert "clock = [('/clock', 'clock')]" in source and 'remappings=clock' in source

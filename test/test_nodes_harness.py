@@ -44,12 +44,14 @@ def static_knee_effort(model, q_hip, q_knee, theta=0.0):
 class Harness:
     """Feed sensor ticks to the nodes under test and record their outputs."""
 
-    def __init__(self, model, nodes, estimator_of=None):
+    def __init__(self, model, nodes, estimator_of=None, namespace=''):
         self.model = model
-        self.node = rclpy.create_node('test_feeder')
-        self.joint_pub = self.node.create_publisher(JointState, '/joint_states',
+        # The robot's topics are relative: under a namespace they are /<namespace>/...
+        ns = f'/{namespace}' if namespace else ''
+        self.node = rclpy.create_node('test_feeder' + (f'_{namespace}' if namespace else ''))
+        self.joint_pub = self.node.create_publisher(JointState, ns + '/joint_states',
                                                     qos_profile_sensor_data)
-        self.imu_pub = self.node.create_publisher(Imu, '/imu/data', qos_profile_sensor_data)
+        self.imu_pub = self.node.create_publisher(Imu, ns + '/imu/data', qos_profile_sensor_data)
         self.commands = []
         self.disturbances = []
         self.plans = []
@@ -57,17 +59,17 @@ class Harness:
         self.states = []
         self.statuses = {}
         n = self.node
-        n.create_subscription(Float64MultiArray, '/effort_controller/commands',
+        n.create_subscription(Float64MultiArray, ns + '/effort_controller/commands',
                               lambda m: self.commands.append(list(m.data)), RELIABLE)
-        n.create_subscription(Float64MultiArray, '/disturbance_classifier/disturbance',
+        n.create_subscription(Float64MultiArray, ns + '/disturbance_classifier/disturbance',
                               self.disturbances.append, RELIABLE)
-        n.create_subscription(Float64MultiArray, '/disturbance_classifier/state',
+        n.create_subscription(Float64MultiArray, ns + '/disturbance_classifier/state',
                               self.states.append, 100)
-        n.create_subscription(JointTrajectory, '/primitive_generator/plan',
+        n.create_subscription(JointTrajectory, ns + '/primitive_generator/plan',
                               self.plans.append, LATCHED)
-        n.create_subscription(Bool, '/primitive_generator/active',
+        n.create_subscription(Bool, ns + '/primitive_generator/active',
                               lambda m: self.active.append(m.data), LATCHED)
-        n.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 100)
+        n.create_subscription(DiagnosticArray, ns + '/diagnostics', self._on_diagnostics, 100)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         for node in nodes:

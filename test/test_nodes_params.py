@@ -34,8 +34,8 @@ pytestmark = pytest.mark.ros
 
 REPO = Path(__file__).resolve().parents[1]
 YAML = REPO / 'config' / 'reflex.yaml'
-NODE_SPECS = {'/**': SHARED_SPECS, 'disturbance_classifier': CLASSIFIER_SPECS,
-              'primitive_generator': GENERATOR_SPECS, 'lqr_fallback': LQR_SPECS}
+NODE_SPECS = {'/**': SHARED_SPECS, '/**/disturbance_classifier': CLASSIFIER_SPECS,
+              '/**/primitive_generator': GENERATOR_SPECS, '/**/lqr_fallback': LQR_SPECS}
 
 
 def flatten(data, prefix=''):
@@ -79,6 +79,30 @@ def test_the_yaml_holds_the_declared_defaults():
         assert differ == {}, f'{section}: YAML value vs declared default {differ}'
 
 
+def test_under_a_namespace_the_yaml_matches_and_the_topics_are_the_robots(tmp_path):
+    """A robot in /robot1: its sections apply, and its topics are /robot1/...."""
+    path = tmp_path / 'reflex.yaml'
+    path.write_text(YAML.read_text().replace('controller: closed_loop', 'controller: pratt'))
+    context = rclpy.Context()
+    rclpy.init(args=['--ros-args', '--params-file', str(path)], context=context)
+    try:
+        reflex = ReflexNode(context=context, namespace='robot1')
+        try:
+            assert reflex.generator.get_fully_qualified_name() == '/robot1/primitive_generator'
+            assert reflex.generator.get_parameter('controller').value == 'pratt'
+            topics = {reflex.sensor_input._joint_sub.topic_name,
+                      reflex.sensor_input._imu_sub.topic_name,
+                      reflex.lqr.command._publisher.topic_name,
+                      reflex.generator.command._publisher.topic_name}
+            assert topics == {'/robot1/joint_states', '/robot1/imu/data',
+                              '/robot1/effort_controller/commands'}
+        finally:
+            for node in reflex.nodes():
+                node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+
+
 def test_nodes_started_with_the_yaml_get_its_values(tmp_path):
     values = sections()
     changed = YAML.read_text().replace('tau_max: 20.0', 'tau_max: 16.0').replace(
@@ -94,7 +118,7 @@ def test_nodes_started_with_the_yaml_get_its_values(tmp_path):
                 assert node.get_parameter('tau_max').value == 16.0
             assert reflex.classifier.get_parameter('detection.s_trigger').value == 0.04
             assert reflex.classifier.config.detector.s_trigger == 0.04
-            assert list(reflex.lqr.get_parameter('q').value) == values['lqr_fallback']['q']
+            assert list(reflex.lqr.get_parameter('q').value) == values['/**/lqr_fallback']['q']
             assert reflex.lqr.config.shared.lipfm.tau_max == 16.0
         finally:
             for node in reflex.nodes():

@@ -446,3 +446,40 @@ def test_an_imu_in_another_frame_is_rejected_and_reported(rig):
         return status is not None and status_values(status).get('rejected_wrong_frame') == '1'
     assert h.spin_until(counted, 3.0), status_values(h.last_status('reflex_node'))
     assert len(h.tick(2 * DT)) == 1  # its own frame again: ticks
+
+
+def test_two_robots_in_one_graph_do_not_hear_each_other():
+    """/robot1 and /robot2, each a reflex_node: each commands its own robot from its own push."""
+    values = {'control_rate': RATE, 'sensor_timeout': 5.0, **NOMINAL_OPEN_LOOP}
+    overrides = [Parameter(k, value=v) for k, v in values.items()]
+    robots = {ns: ReflexNode(parameter_overrides=overrides, namespace=ns)
+              for ns in ('robot1', 'robot2')}
+    harnesses = {ns: Harness(r.parameters.config.model, r.nodes(),
+                             lambda r=r: r.sensor_input.estimator, namespace=ns)
+                 for ns, r in robots.items()}
+    try:
+        one, two = harnesses['robot1'], harnesses['robot2']
+        for k in range(5):
+            assert len(one.tick(k * DT)) == 1
+        out = one.tick(5 * DT, x=0.005, x_dot=0.2)  # robot1's STB push
+        assert len(out) == 1 and out[0][0] == pytest.approx(-10.0)
+        assert one.spin_until(lambda: one.disturbances and one.plans, 3.0)
+        two.spin_for(0.2)  # anything robot1's graph sent that robot2 could hear arrives now
+        assert robots['robot2'].sensor_input.ticks == 0
+        assert two.commands == [] and two.disturbances == [] and two.plans == []
+        # Robot2 standing, then its own (trunk) push; robot1 hears none of it.
+        heard_by_one = (len(one.commands), len(one.disturbances))
+        for k in range(5):
+            assert len(two.tick(k * DT)) == 1
+        out = two.tick(5 * DT, theta_dot=1.0)
+        assert len(out) == 1
+        assert two.spin_until(lambda: two.disturbances, 3.0)
+        one.spin_for(0.2)
+        assert (len(one.commands), len(one.disturbances)) == heard_by_one
+        assert robots['robot1'].sensor_input.ticks == 6
+    finally:
+        for h in harnesses.values():
+            h.close()
+        for r in robots.values():
+            for node in r.nodes():
+                node.destroy_node()

@@ -19,7 +19,7 @@ from hip_reflex.model.robot_model import RobotModel
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
-COMMAND_TOPIC = '/effort_controller/commands'
+COMMAND_TOPIC = 'effort_controller/commands'  # relative: under the node's namespace
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 

@@ -44,7 +44,7 @@ class DiagnosticsReporter:
 
     def __init__(self, node, period: float = 0.5):
         self._node = node
-        self._publisher = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._publisher = node.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self.level = OK
         self.message = 'starting'
         self.values: Dict[str, str] = {}

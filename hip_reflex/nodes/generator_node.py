@@ -132,7 +132,7 @@ class PrimitiveGenerator(Node):
             self.sensor_input = SensorInput(
                 self, make_estimator(config), lambda: self.config.shared.tick,
                 self.diagnostics, self._standalone_tick, self.on_stale)
-            self.create_subscription(Float64MultiArray, '/disturbance_classifier/disturbance',
+            self.create_subscription(Float64MultiArray, 'disturbance_classifier/disturbance',
                                      self._on_disturbance_msg,
                                      QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
 

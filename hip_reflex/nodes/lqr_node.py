@@ -145,9 +145,9 @@ class LqrFallback(Node):
         if standalone:
             latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            self.create_subscription(Bool, '/primitive_generator/active', self._on_active,
+            self.create_subscription(Bool, 'primitive_generator/active', self._on_active,
                                      latched)
-            self.create_subscription(JointTrajectory, '/primitive_generator/plan',
+            self.create_subscription(JointTrajectory, 'primitive_generator/plan',
                                      self._on_plan, latched)
             self.sensor_input = SensorInput(
                 self, make_estimator(self.config.shared), lambda: self.config.shared.tick,

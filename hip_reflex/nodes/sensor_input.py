@@ -127,10 +127,10 @@ class SensorInput:
         # QoS-incompatible with a publisher, and each handler is one more waitable that
         # every pass of the executor builds into its wait set.
         self._joint_sub = node.create_subscription(
-            JointState, '/joint_states', self._on_joint_state, qos_profile_sensor_data,
+            JointState, 'joint_states', self._on_joint_state, qos_profile_sensor_data,
             event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         self._imu_sub = node.create_subscription(
-            Imu, '/imu/data', self._on_imu, qos_profile_sensor_data,
+            Imu, 'imu/data', self._on_imu, qos_profile_sensor_data,
             event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         self._watchdog = None
         self.restart_watchdog()
