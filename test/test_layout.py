@@ -36,7 +36,8 @@ ROS_IMPORTS = {
     'rcl_interfaces': 'rcl_interfaces', 'builtin_interfaces': 'builtin_interfaces',
     'launch': 'launch', 'launch_ros': 'launch_ros',
     'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
-    'pybullet': 'python3-pybullet', 'matplotlib': 'python3-matplotlib',
+    'pybullet': 'python3-pybullet-pip', 'matplotlib': 'python3-matplotlib',
+    'mcap': 'mcap-ros2-support', 'mcap_ros2': 'mcap-ros2-support',
 }
 
 if not PREFIX.is_dir():
