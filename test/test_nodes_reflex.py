@@ -345,6 +345,27 @@ def test_parameters_rejected_with_reason_and_lqr_recomputed(rig):
                                                              rel=1e-6)
 
 
+def test_one_change_of_the_robot_model_reaches_every_stage(rig):
+    """ros2 param set on any of the four nodes: every stage runs the same robot model."""
+    reflex, h = rig
+    result = set_remote(h, 'primitive_generator', 'trunk_mass', 24.0)
+    assert result.successful, result.reason
+    for node in reflex.nodes():
+        assert node.get_parameter('trunk_mass').value == 24.0, node.get_name()
+    assert reflex.parameters.config.model.trunk_mass == 24.0  # the estimator's
+    assert reflex.classifier.config.shared.model.trunk_mass == 24.0
+    assert reflex.lqr.config.shared.model.trunk_mass == 24.0
+    assert reflex.generator.config.shared.model.trunk_mass == 24.0
+    result = set_remote(h, 'reflex_node', 'lipfm.inertia', 1.7)
+    assert result.successful, result.reason
+    assert {n.get_parameter('lipfm.inertia').value for n in reflex.nodes()} == {1.7}
+    assert reflex.lqr.config.shared.lipfm.inertia == 1.7
+    # A refused value changes no node.
+    result = set_remote(h, 'lqr_fallback', 'trunk_mass', -3.0)
+    assert not result.successful
+    assert {n.get_parameter('trunk_mass').value for n in reflex.nodes()} == {24.0}
+
+
 def test_start_up_values_are_validated():
     with pytest.raises(InvalidParameterValueException, match='tau_max'):
         ReflexNode(parameter_overrides=[Parameter('tau_max', value=-1.0)])

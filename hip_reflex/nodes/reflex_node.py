@@ -54,6 +54,8 @@ class ReflexNode(Node):
                                command_source=self.generator.last_command, **kwargs)
         self.generator.link_lqr(lambda: self.lqr.config)
         self._share_time_source()
+        self._relaying = False  # a shared change is being copied to the other nodes
+        self._share_the_robot_model()
         self.commands_per_tick_violations = 0
         #: Set to a list (or deque) to record ``(stamp, commander, efforts)`` per tick,
         #: commander ``'primitive'`` or ``'lqr'`` (for tests and tools; None: off).
@@ -81,6 +83,43 @@ class ReflexNode(Node):
         for stage in (self.classifier, self.generator, self.lqr):
             stage._time_source.detach_node()
             source.attach_clock(stage.get_clock())
+
+    def _share_the_robot_model(self) -> None:
+        """
+        Keep the shared parameters (robot model, LIPFM, tick, IMU) equal on all four nodes.
+
+        Each node declares them (``ros2 param`` works on any of them); a change
+        accepted by one is copied to the other three, so that one change
+        reaches every stage.  A copy the other node refuses (it cannot: they
+        validate the shared values alike) is logged and counted.
+        """
+        shared = {spec.name for spec in SHARED_SPECS}
+        nodes = self.nodes()
+
+        def relay_from(source):
+            def relay(parameters) -> None:
+                if self._relaying:
+                    return
+                changed = [p for p in parameters if p.name in shared]
+                if not changed:
+                    return
+                self._relaying = True
+                try:
+                    for node in nodes:
+                        if node is source:
+                            continue
+                        for result in node.set_parameters(changed):
+                            if not result.successful:
+                                self.diagnostics.count('shared_parameter_copy_refused')
+                                self.get_logger().error(
+                                    f'{node.get_name()} refused the shared change of '
+                                    f'{source.get_name()}: {result.reason}')
+                finally:
+                    self._relaying = False
+            return relay
+
+        for node in nodes:
+            node.add_post_set_parameters_callback(relay_from(node))
 
     def nodes(self):
         """Return the four nodes to add to the executor."""
