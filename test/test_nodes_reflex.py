@@ -12,6 +12,7 @@ per-tick mean torque from the plan's switching times.
 
 import math
 
+from hip_reflex.model.leg_kinematics import standing_pose
 from hip_reflex.nodes.layouts import DISTURBANCE_LABELS
 from hip_reflex.nodes.reflex_node import ReflexNode
 import numpy as np
@@ -21,6 +22,7 @@ from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy.exceptions import InvalidParameterValueException
+from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from scipy.linalg import solve_continuous_are
 from scipy.optimize import brentq
@@ -104,7 +106,6 @@ def seconds(duration):
 def test_standing_commands_values_order_and_names(rig):
     reflex, h = rig
     model = h.model
-    from hip_reflex.model.leg_kinematics import standing_pose
     q_hip, q_knee = standing_pose(model)
     knee = static_knee_effort(model, q_hip, q_knee)
     for k in range(10):
@@ -374,7 +375,6 @@ def test_start_up_values_are_validated():
 def test_stale_sensors_give_the_safe_command_then_resume():
     reflex, h = make(sensor_timeout=0.2)
     try:
-        from hip_reflex.model.leg_kinematics import standing_pose
         q_hip, q_knee = standing_pose(h.model)
         knee = static_knee_effort(h.model, q_hip, q_knee)
         for k in range(5):
@@ -504,3 +504,39 @@ def test_two_robots_in_one_graph_do_not_hear_each_other():
         for r in robots.values():
             for node in r.nodes():
                 node.destroy_node()
+
+
+def test_lifecycle_deactivate_sends_one_safe_command_then_none_and_activate_resumes(rig):
+    reflex, h = rig
+    assert reflex.active  # autostart (the default): active by itself
+    for k in range(3):
+        assert len(h.tick(k * DT)) == 1
+    before = len(h.commands)
+    assert reflex.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
+    assert h.spin_until(lambda: len(h.commands) == before + 1, 3.0)
+    final = h.commands[-1]
+    assert final[0] == 0.0 and final[2] == 0.0  # hips 0 N m
+    assert final[1] == pytest.approx(static_knee_effort(h.model, *standing_pose(h.model)),
+                                     rel=0.05)  # knees: the gravity feed-forward
+    for k in range(3, 8):
+        assert h.tick(k * DT, expect_command=False) == []  # inactive: no command
+    assert not reflex.active
+    assert reflex.trigger_activate() == TransitionCallbackReturn.SUCCESS
+    out = h.tick(8 * DT, x=0.002, x_dot=0.01)
+    assert len(out) == 1 and out[0][0] != pytest.approx(0.0, abs=1e-6)  # the LQR again
+    assert reflex.generator.mode.name == 'STANDING'
+
+
+def test_without_autostart_nothing_is_commanded_until_configured_and_activated():
+    reflex, h = make(autostart=False)
+    try:
+        assert not reflex.active
+        assert h.tick(0.0, expect_command=False) == []
+        assert reflex.trigger_configure() == TransitionCallbackReturn.SUCCESS
+        assert h.tick(DT, expect_command=False) == []  # inactive
+        assert reflex.trigger_activate() == TransitionCallbackReturn.SUCCESS
+        assert len(h.tick(2 * DT)) == 1
+    finally:
+        h.close()
+        for node in reflex.nodes():
+            node.destroy_node()

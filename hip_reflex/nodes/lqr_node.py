@@ -210,7 +210,7 @@ class LqrFallback(Node):
         model = self.config.shared.model
         self.command.publish(safe_efforts(model, self._last_estimate), model)
 
-    def on_shutdown(self) -> None:
+    def final_command(self) -> None:
         """
         Send one final safe command: the process stops (SIGINT, SIGTERM).
 

@@ -19,6 +19,15 @@ LQR asks the generator in-process whether a primitive covers the tick, so
 exactly one effort command goes out per tick by construction (the
 single-commander rule), with no DDS hop between sensor and command.  The
 three nodes keep their own names, parameters, publishers and diagnostics.
+
+Managed (``rclpy.lifecycle``): ``reflex_node`` is a lifecycle node and, with
+``autostart`` (the default), brings itself to *active* at start-up.
+Deactivating (``ros2 lifecycle set /reflex_node deactivate``) cancels a
+running primitive, sends one final safe command (hips 0 N m, knees the
+gravity feed-forward) and stops commanding; the estimator keeps running.
+Activating again resumes with the LQR holding balance.  With
+``autostart:=false`` nothing is commanded until ``configure`` and
+``activate``.  The standalone stages are plain nodes (for inspection).
 """
 
 from hip_reflex.nodes import diagnostics as diag
@@ -29,10 +38,16 @@ from hip_reflex.nodes.lqr_node import LqrFallback
 from hip_reflex.nodes.params import ValidatedParameters
 from hip_reflex.nodes.sensor_input import SensorInput
 from hip_reflex.nodes.shared import shared_config_from, SHARED_SPECS
-from rclpy.node import Node
+from hip_reflex.param_spec import ParamSpec
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+
+#: ``reflex_node``'s own parameter (not shared with the stages).
+AUTOSTART = ParamSpec('autostart', True, 'Configure and activate by itself at start-up; '
+                      'false: command nothing until `ros2 lifecycle set` configure and '
+                      'activate', '-', read_only=True)
 
 
-class ReflexNode(Node):
+class ReflexNode(LifecycleNode):
     """
     The composed reflex: owns the sensor path and drives the three nodes.
 
@@ -45,6 +60,8 @@ class ReflexNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('reflex_node', **kwargs)
+        self._active = False  # lifecycle: commands only while active
+        self.declare_parameter(AUTOSTART.name, AUTOSTART.default, AUTOSTART.descriptor())
         self.diagnostics = diag.DiagnosticsReporter(self)
         self.parameters = ValidatedParameters(self, SHARED_SPECS, shared_config_from,
                                               self._on_config)
@@ -65,7 +82,53 @@ class ReflexNode(Node):
             self, make_estimator(self.parameters.config),
             lambda: self.parameters.config.tick, self.diagnostics, self._on_tick,
             self._on_stale, self._on_resume)
-        self.diagnostics.set_level(diag.OK, 'running')
+        self.diagnostics.set_level(diag.OK, 'unconfigured: not commanding')
+        if self.get_parameter(AUTOSTART.name).value:
+            self.trigger_configure()
+            self.trigger_activate()
+
+    # ------------------------------------------------------------------ lifecycle
+    @property
+    def active(self) -> bool:
+        """Return whether the reflex commands (lifecycle state *active*)."""
+        return self._active
+
+    def on_configure(self, state) -> TransitionCallbackReturn:
+        """Configure: everything is built and validated at construction."""
+        self.diagnostics.set_level(diag.OK, 'inactive: not commanding')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state) -> TransitionCallbackReturn:
+        """Activate: command again, from the LQR holding balance."""
+        self.generator.cancel('activated: LQR')
+        self._active = True
+        self.diagnostics.set_level(diag.OK, 'active: commanding')
+        self.get_logger().info('active: commanding')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state) -> TransitionCallbackReturn:
+        """Deactivate: cancel a primitive, send one final safe command, stop commanding."""
+        self._stop_commanding('deactivated')
+        self.diagnostics.set_level(diag.OK, 'inactive: not commanding (one final safe '
+                                   'command sent)')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state) -> TransitionCallbackReturn:
+        """Clean up: nothing to release (the nodes live as long as the process)."""
+        self.diagnostics.set_level(diag.OK, 'unconfigured: not commanding')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state) -> TransitionCallbackReturn:
+        """Shut down (the lifecycle transition): a final safe command if it was commanding."""
+        if self._active:
+            self._stop_commanding('shut down')
+        return TransitionCallbackReturn.SUCCESS
+
+    def _stop_commanding(self, why: str) -> None:
+        self.generator.cancel(why)
+        self._active = False
+        self.lqr.send_safe_command()
+        self.get_logger().info(f'{why}: one final safe command, then no commands')
 
     def _share_time_source(self) -> None:
         """
@@ -140,6 +203,9 @@ class ReflexNode(Node):
         self._ignore_until = stamp
 
     def _on_tick(self, tick) -> None:
+        if not self._active:
+            self.diagnostics.count('ticks_inactive')
+            return
         if self._ignore_until is not None and tick.stamp <= self._ignore_until:
             self.diagnostics.count('ticks_ignored')
             return
@@ -168,10 +234,13 @@ class ReflexNode(Node):
         self.lqr.finish_tick()
 
     def _on_stale(self, silent: float) -> None:
+        self.diagnostics.update(sensor_silence_s=silent)
+        if not self._active:  # inactive: no command at all, not even the safe one
+            self.diagnostics.set_level(diag.STALE, 'sensors stale (inactive: not commanding)')
+            return
         self.classifier.on_stale(silent)
         self.generator.on_stale(silent)
         self.lqr.on_stale(silent)
-        self.diagnostics.update(sensor_silence_s=silent)
         self.diagnostics.set_level(diag.STALE, 'sensors stale: safe command')
 
     def _on_resume(self) -> None:
@@ -182,6 +251,6 @@ class ReflexNode(Node):
 
 
 def main(args=None):
-    """Run the composed reflex on one SingleThreadedExecutor."""
+    """Run the composed reflex (a lifecycle node; active by itself unless autostart is false)."""
     from hip_reflex.nodes.runner import run_nodes
     return run_nodes(args, lambda: ReflexNode().nodes())

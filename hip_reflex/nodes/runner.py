@@ -17,7 +17,7 @@ only set a flag (:class:`StopRequest`) that the spin loop checks after each
 ``spin_once``: an exception raised asynchronously inside a callback or inside
 rclpy's C++ (``take_message``) would end the process with a traceback and no
 final command.  The context stays valid until the nodes have sent their
-final command (:func:`shut_down` calls ``on_shutdown()`` of every node that
+final command (:func:`shut_down` calls ``final_command()`` of every node that
 has one) and are destroyed; then rclpy shuts down.  No callback runs on an
 invalid context, so there are no ``RCLError`` tracebacks at Ctrl-C.
 
@@ -95,16 +95,16 @@ def spin_until_shutdown(executor, stop: StopRequest) -> None:
 
 
 def shut_down(executor, nodes: Iterable) -> None:
-    """Run every node's ``on_shutdown()`` (final commands), destroy the nodes, shut down."""
+    """Run every node's ``final_command()``, destroy the nodes, shut down."""
     nodes = list(nodes)
     if rclpy.ok():
         for node in nodes:
-            hook = getattr(node, 'on_shutdown', None)
+            hook = getattr(node, 'final_command', None)
             if hook is not None:
                 try:
                     hook()
                 except Exception as exc:  # a failing hook must not skip the cleanup
-                    print(f'hip_reflex: {node.get_name()} on_shutdown failed: {exc}',
+                    print(f'hip_reflex: {node.get_name()} final_command failed: {exc}',
                           file=sys.stderr)
     if executor is not None:
         executor.shutdown()
