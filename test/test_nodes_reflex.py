@@ -513,11 +513,12 @@ def test_lifecycle_deactivate_sends_one_safe_command_then_none_and_activate_resu
         assert len(h.tick(k * DT)) == 1
     before = len(h.commands)
     assert reflex.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
-    assert h.spin_until(lambda: len(h.commands) == before + 1, 3.0)
-    final = h.commands[-1]
-    assert final[0] == 0.0 and final[2] == 0.0  # hips 0 N m
-    assert final[1] == pytest.approx(static_knee_effort(h.model, *standing_pose(h.model)),
-                                     rel=0.05)  # knees: the gravity feed-forward
+    # The safe command, on both writers of the topic (DDS orders per writer only).
+    assert h.spin_until(lambda: len(h.commands) == before + 2, 3.0)
+    for final in h.commands[-2:]:
+        assert final[0] == 0.0 and final[2] == 0.0  # hips 0 N m
+        assert final[1] == pytest.approx(static_knee_effort(h.model, *standing_pose(h.model)),
+                                         rel=0.05)  # knees: the gravity feed-forward
     for k in range(3, 8):
         assert h.tick(k * DT, expect_command=False) == []  # inactive: no command
     assert not reflex.active

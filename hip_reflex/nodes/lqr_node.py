@@ -205,10 +205,13 @@ class LqrFallback(Node):
     def finish_tick(self) -> None:
         """Work after the command is out (none)."""
 
+    def safe_command(self):
+        """Return the safe command [N m]: hips 0, knees the gravity feed-forward."""
+        return safe_efforts(self.config.shared.model, self._last_estimate)
+
     def send_safe_command(self) -> None:
         """Publish the safe command (hips 0, knees the gravity feed-forward)."""
-        model = self.config.shared.model
-        self.command.publish(safe_efforts(model, self._last_estimate), model)
+        self.command.publish(self.safe_command(), self.config.shared.model)
 
     def final_command(self) -> None:
         """

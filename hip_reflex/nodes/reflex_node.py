@@ -24,7 +24,8 @@ Managed (``rclpy.lifecycle``): ``reflex_node`` is a lifecycle node and, with
 ``autostart`` (the default), brings itself to *active* at start-up.
 Deactivating (``ros2 lifecycle set /reflex_node deactivate``) cancels a
 running primitive, sends one final safe command (hips 0 N m, knees the
-gravity feed-forward) and stops commanding; the estimator keeps running.
+gravity feed-forward; on both command publishers, so that it is the last
+command from either) and stops commanding; the estimator keeps running.
 Activating again resumes with the LQR holding balance.  With
 ``autostart:=false`` nothing is commanded until ``configure`` and
 ``activate``.  The standalone stages are plain nodes (for inspection).
@@ -127,8 +128,31 @@ class ReflexNode(LifecycleNode):
     def _stop_commanding(self, why: str) -> None:
         self.generator.cancel(why)
         self._active = False
-        self.lqr.send_safe_command()
+        self._send_safe_command_on_both()
         self.get_logger().info(f'{why}: one final safe command, then no commands')
+
+    def _send_safe_command_on_both(self) -> None:
+        """
+        Publish the safe command on the generator's and on the LQR's command publisher.
+
+        Two writers share the command topic and DDS orders messages per
+        writer only: the robot may receive the generator's last primitive
+        command after the LQR's safe one.  Sent by both, the safe command is
+        the last one the robot gets from either.
+        """
+        self.generator.command.publish(self.lqr.safe_command(), self.parameters.config.model)
+        self.lqr.send_safe_command()
+
+    def final_command(self) -> None:
+        """
+        At process stop: the safe command on the generator's publisher too.
+
+        The runner then calls :meth:`LqrFallback.final_command` (the safe
+        command on its publisher, waiting for the acknowledgement), so the
+        last command from either writer is safe.
+        """
+        if self._active:
+            self.generator.command.publish(self.lqr.safe_command(), self.parameters.config.model)
 
     def _share_time_source(self) -> None:
         """
