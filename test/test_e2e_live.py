@@ -104,3 +104,82 @@ def test_reflex_node_sends_a_final_safe_command_and_exits_cleanly(sig):
     assert hips == (0.0, 0.0), got[-1]
     # Knees: the gravity feed-forward of the standing pose (docs/nodes.md).
     assert got[-1][1] == got[-1][3] and got[-1][1] != 0.0
+
+
+def test_two_simulated_robots_in_one_graph_each_recover_their_own_push():
+    """/robot1 and /robot2, each a simulator and a reflex (the launch file's namespace:=)."""
+    import rclpy
+    from geometry_msgs.msg import TwistStamped
+    from hip_reflex.eval.installed import config_file
+    from hip_reflex.eval.processes import stop_process
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    robots = ('robot1', 'robot2')
+    procs = []
+    for ns in robots:  # what sim_push_recovery.launch.py namespace:=<ns> starts
+        procs.append(subprocess.Popen(
+            [executable('sim_bridge'), '--ros-args', '-r', f'__ns:=/{ns}', '--params-file',
+             config_file('sim.yaml'), '-p', 'mode:=lockstep'],
+            stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT))
+        procs.append(subprocess.Popen(
+            [executable('reflex_node'), '--ros-args', '-r', f'__ns:=/{ns}', '-r',
+             '/clock:=clock', '--params-file', config_file('reflex.yaml'), '-p',
+             'use_sim_time:=true'], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT))
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('two_robots_observer', context=context)
+    truth = {ns: [] for ns in robots}  # (t, x_dot, pitch, pitch rate, z)
+    reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    for ns in robots:
+        node.create_subscription(
+            Odometry, f'/{ns}/sim_bridge/ground_truth',
+            lambda m, ns=ns: truth[ns].append((
+                m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.twist.twist.linear.x,
+                2.0 * math.atan2(m.pose.pose.orientation.y, m.pose.pose.orientation.w),
+                m.twist.twist.angular.y, m.pose.pose.position.z)), reliable)
+    impulse = {ns: node.create_publisher(TwistStamped, f'/{ns}/sim_bridge/impulse', 10)
+               for ns in robots}
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    deadline = time.monotonic() + 240.0
+
+    def sim_time(ns):
+        return truth[ns][-1][0] if truth[ns] else -1.0
+
+    def spin_until(predicate):
+        while not predicate() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        return predicate()
+
+    def push(ns, x_dot, theta_dot):
+        msg = TwistStamped()
+        msg.twist.linear.x, msg.twist.angular.y = x_dot, theta_dot
+        impulse[ns].publish(msg)
+        return sim_time(ns)
+
+    def after(ns, start):
+        return [row for row in truth[ns] if row[0] >= start]
+
+    try:
+        assert spin_until(lambda: all(sim_time(ns) > 3.0 for ns in robots))  # stood 3 s
+        pushed1 = push('robot1', 0.2, 0.5)  # the paper's UTB push, robot1 only
+        quiet2 = sim_time('robot2')
+        assert spin_until(lambda: sim_time('robot1') > pushed1 + 3.0)
+        pushed2 = push('robot2', 0.0, 1.0)  # a trunk push, robot2 only
+        assert spin_until(lambda: sim_time('robot2') > pushed2 + 3.0)
+        end1, end2 = truth['robot1'][-1], truth['robot2'][-1]
+        for end in (end1, end2):  # both upright and at rest again
+            assert abs(end[1]) < 0.02 and abs(end[2]) < 0.01 and abs(end[3]) < 0.05, end
+            assert end[4] > 0.35, end
+        # robot1 was pushed (its velocity jumped), robot2 not, until its own push
+        assert max(abs(r[1]) for r in after('robot1', pushed1)) > 0.15
+        before2 = [r for r in after('robot2', quiet2) if r[0] < pushed2]
+        assert before2 and max(abs(r[1]) for r in before2) < 0.01
+        assert max(abs(r[3]) for r in after('robot2', pushed2)) > 0.5
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+        for proc in procs:
+            stop_process(proc)
