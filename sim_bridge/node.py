@@ -16,6 +16,7 @@ topic                           type                           direction
 ``/push``                       geometry_msgs/WrenchStamped    in, for ``push_duration``
 ``/sim_bridge/impulse``         geometry_msgs/TwistStamped     in, Δẋ = linear.x, Δθ̇ = angular.y
 ``/sim_bridge/reset``           std_srvs/Trigger               service
+``/robot_description``          std_msgs/String                out, once (transient local)
 =============================== ============================== =========================
 
 The control period is ``control_period_steps`` physics steps (default 1: the
@@ -66,10 +67,11 @@ from sim_bridge.bridge_config import (BRIDGE_PARAMETERS, BridgeConfig, sim_param
 from sim_bridge.command_filter import CommandFilter, CommandRejected
 from sim_bridge.node_parameters import declare_node_parameters
 from sim_bridge.pacing import LockstepGate, RealTimeFactorMeter, RealtimePacer
-from sim_bridge.qos import CLOCK_QOS, COMMAND_QOS, EVENT_QOS, STATE_QOS
+from sim_bridge.qos import CLOCK_QOS, COMMAND_QOS, DESCRIPTION_QOS, EVENT_QOS, STATE_QOS
 from sim_bridge.runaway import runaway_reason
 from sim_bridge.state_publisher import StatePublisher
-from std_msgs.msg import Float64MultiArray
+from sim_bridge.urdf_model import build_urdf
+from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 _THROTTLE_S = 1.0  # [s] throttle of repeated error logs
@@ -127,6 +129,10 @@ class SimBridgeNode(Node):
                 f'{list(sim_config.joint_names)} disagree; set both to the same names')
         from sim_bridge.plant import BipedPlant  # pybullet: imported only when needed
         self._plant = BipedPlant(sim_config, gui=self.config.gui)
+        # The URDF the simulator loads, for RViz / Foxglove and for tools (latched).
+        self._description_pub = self.create_publisher(String, 'robot_description',
+                                                      DESCRIPTION_QOS)
+        self._description_pub.publish(String(data=build_urdf(sim_config)))
         self._time_step_ns = messages.seconds_to_nanoseconds(self._plant.time_step)
         self._time_offset_ns = 0  # bridge time = offset + plant time (monotonic over resets)
 

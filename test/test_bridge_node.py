@@ -561,3 +561,17 @@ def test_a_runaway_state_is_never_published_reported_as_error_and_reset(harness)
                     return True
         return False
     assert h.wait_for(runaway_error, 5.0)
+
+
+def test_robot_description_is_the_simulated_urdf_and_latched(harness):
+    """A late subscriber (RViz, Foxglove, a tool) gets the URDF the simulator loaded."""
+    from sim_bridge.qos import DESCRIPTION_QOS
+    from sim_bridge.urdf_model import build_urdf
+    from std_msgs.msg import String
+    h = harness(mode='lockstep')
+    received = []
+    h.probe.create_subscription(String, '/robot_description', received.append, DESCRIPTION_QOS)
+    assert h.wait_for(lambda: received, 5.0)
+    urdf = received[0].data
+    assert urdf == build_urdf(h.bridge._plant.config)
+    assert '<robot' in urdf and all(f'name="{j}"' in urdf for j in h.bridge.config.joints)
