@@ -147,7 +147,7 @@ class Estimator:
         self._joints = None  # (stamp, q_hip, q_knee, qd_hip, qd_knee)
         self._imu = None  # (stamp, theta, theta_dot)
         self._state = None
-        self._stale_state = False  # a sample came in since _state was combined
+        self._state_outdated = False  # a sample came in since _state was combined
 
     @property
     def state(self) -> Optional[EstimatedState]:
@@ -157,8 +157,8 @@ class Estimator:
         Combined on demand: a tick reads it once per joint + IMU pair, so the
         leg kinematics run once per tick, not once per sample.
         """
-        if self._stale_state:
-            self._stale_state = False
+        if self._state_outdated:
+            self._state_outdated = False
             try:
                 self._state = self._combine(self._joints, self._imu)
             except _Reject as rejection:  # finite, bounded inputs: cannot happen in practice
@@ -228,7 +228,7 @@ class Estimator:
             return False
         self.last_rejection = None
         self._joints = joints
-        self._stale_state = True
+        self._state_outdated = True
         self._accepted_joints += 1
         return True
 
@@ -260,7 +260,7 @@ class Estimator:
             return False
         self.last_rejection = None
         self._imu = imu
-        self._stale_state = True
+        self._state_outdated = True
         self._accepted_imu += 1
         return True
 

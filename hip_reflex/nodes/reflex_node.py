@@ -140,8 +140,11 @@ class ReflexNode(LifecycleNode):
         command after the LQR's safe one.  Sent by both, the safe command is
         the last one the robot gets from either.
         """
-        self.generator.command.publish(self.lqr.safe_command(), self.parameters.config.model)
+        self._send_safe_command_on_the_generator()
         self.lqr.send_safe_command()
+
+    def _send_safe_command_on_the_generator(self) -> None:
+        self.generator.command.publish(self.lqr.safe_command(), self.parameters.config.model)
 
     def final_command(self) -> None:
         """
@@ -152,7 +155,7 @@ class ReflexNode(LifecycleNode):
         last command from either writer is safe.
         """
         if self._active:
-            self.generator.command.publish(self.lqr.safe_command(), self.parameters.config.model)
+            self._send_safe_command_on_the_generator()
 
     def _share_time_source(self) -> None:
         """
