@@ -52,14 +52,17 @@ def render():
     from hip_reflex.nodes.classifier_node import CLASSIFIER_SPECS
     from hip_reflex.nodes.generator_node import GENERATOR_SPECS
     from hip_reflex.nodes.lqr_node import LQR_SPECS
-    from hip_reflex.nodes.reflex_node import AUTOSTART
+    from hip_reflex.nodes.managed import AUTOSTART
     from hip_reflex.nodes.shared import SHARED_SPECS
     from sim_bridge.bridge_config import BRIDGE_PARAMETERS, sim_parameter_specs
     shared = {s.name for s in SHARED_SPECS}
     lines = [BEGIN, '',
              '### Shared by every reflex node (`/**` in `config/reflex.yaml`)', '']
     lines += table(SHARED_SPECS)
-    lines += ['', '### `reflex_node` (its own; the lifecycle)', ''] + table([AUTOSTART])
+    lines += ['', '### The lifecycle: `reflex_node`, and each stage run by itself', '']
+    lines += table([AUTOSTART])
+    lines += ['', 'Inside `reflex_node` the stages have no `autostart` (nor lifecycle '
+              'services) of their own: `reflex_node` takes them through its transitions.']
     for title, specs in (('disturbance_classifier', CLASSIFIER_SPECS),
                          ('primitive_generator', GENERATOR_SPECS),
                          ('lqr_fallback', LQR_SPECS)):

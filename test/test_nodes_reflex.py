@@ -506,26 +506,51 @@ def test_two_robots_in_one_graph_do_not_hear_each_other():
                 node.destroy_node()
 
 
+def assert_safe(command, model):
+    """Hips 0 N m, knees the gravity feed-forward of the standing pose."""
+    assert command[0] == 0.0 and command[2] == 0.0
+    assert command[1] == pytest.approx(static_knee_effort(model, *standing_pose(model)),
+                                       rel=0.05)
+
+
 def test_lifecycle_deactivate_sends_one_safe_command_then_none_and_activate_resumes(rig):
     reflex, h = rig
     assert reflex.active  # autostart (the default): active by itself
+    assert all(stage.active for stage in reflex.nodes())  # the stages follow it
     for k in range(3):
         assert len(h.tick(k * DT)) == 1
     before = len(h.commands)
     assert reflex.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
-    # The safe command, on both writers of the topic (DDS orders per writer only).
-    assert h.spin_until(lambda: len(h.commands) == before + 2, 3.0)
-    for final in h.commands[-2:]:
-        assert final[0] == 0.0 and final[2] == 0.0  # hips 0 N m
-        assert final[1] == pytest.approx(static_knee_effort(h.model, *standing_pose(h.model)),
-                                         rel=0.05)  # knees: the gravity feed-forward
+    # Standing, only the LQR was commanding: its one safe command.
+    assert h.spin_until(lambda: len(h.commands) == before + 1, 3.0)
+    h.spin_for(0.2)
+    assert len(h.commands) == before + 1
+    assert_safe(h.commands[-1], h.model)
     for k in range(3, 8):
         assert h.tick(k * DT, expect_command=False) == []  # inactive: no command
-    assert not reflex.active
+    assert not any(stage.active for stage in reflex.nodes())
     assert reflex.trigger_activate() == TransitionCallbackReturn.SUCCESS
     out = h.tick(8 * DT, x=0.002, x_dot=0.01)
     assert len(out) == 1 and out[0][0] != pytest.approx(0.0, abs=1e-6)  # the LQR again
     assert reflex.generator.mode.name == 'STANDING'
+
+
+def test_deactivate_during_a_primitive_cancels_it_and_both_writers_end_safe(rig):
+    reflex, h = rig
+    for k in range(3):
+        h.tick(k * DT)
+    out = h.tick(3 * DT, x=0.005, x_dot=0.2)  # the paper's STB push: a primitive starts
+    assert out and out[-1][0] == pytest.approx(-10.0)
+    assert reflex.generator.commanding
+    before = len(h.commands)
+    assert reflex.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
+    # Two writers share the topic (DDS orders per writer only): both send it.
+    assert h.spin_until(lambda: len(h.commands) == before + 2, 3.0)
+    for command in h.commands[-2:]:
+        assert_safe(command, h.model)
+    assert not reflex.generator.commanding
+    assert h.tick(4 * DT, x=0.005, x_dot=0.2, expect_command=False) == []
+    assert h.spin_until(lambda: h.active and h.active[-1] is False, 3.0)  # ~/active false
 
 
 def test_without_autostart_nothing_is_commanded_until_configured_and_activated():

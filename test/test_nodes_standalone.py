@@ -86,6 +86,8 @@ def test_standalone_nodes_detect_plan_command_and_yield(standalone):
     ok = h.spin_until(lambda: h.joint_pub.get_subscription_count() >= 3
                       and h.node.count_publishers('/effort_controller/commands') >= 2, 20.0)
     assert ok, [p.poll() for p in procs]
+    for name in ('disturbance_classifier', 'primitive_generator', 'lqr_fallback'):
+        assert state_of(h, name) == 'active'  # each a lifecycle node, active by itself
     for k in range(20):
         feed(h, k * DT)
     assert h.commands, 'no command from the standalone LQR'
@@ -122,3 +124,85 @@ def test_refused_start_up_parameter_exits_with_the_reason(ros):
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2, out.stderr
     assert 'tau_max' in out.stderr
+
+
+def lifecycle_call(h, node_name, service, request, timeout=10.0):
+    """Call ``/<node>/<service>`` as ``ros2 lifecycle get|set`` does; return the response."""
+    from lifecycle_msgs.srv import ChangeState, GetState
+    kind = {'get_state': GetState, 'change_state': ChangeState}[service]
+    client = h.node.create_client(kind, f'/{node_name}/{service}')
+    try:
+        assert h.spin_until(client.service_is_ready, timeout), f'no /{node_name}/{service}'
+        future = client.call_async(request)
+        assert h.spin_until(future.done, timeout), f'/{node_name}/{service} did not answer'
+        return future.result()
+    finally:
+        h.node.destroy_client(client)
+
+
+def state_of(h, node_name):
+    """Return the lifecycle state label of a node over DDS."""
+    from lifecycle_msgs.srv import GetState
+    return lifecycle_call(h, node_name, 'get_state', GetState.Request()).current_state.label
+
+
+def change(h, node_name, transition_id):
+    """Request a lifecycle transition over DDS; return whether it succeeded."""
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+    request = ChangeState.Request(transition=Transition(id=transition_id))
+    return lifecycle_call(h, node_name, 'change_state', request).success
+
+
+@pytest.fixture
+def one_lqr(ros, request):
+    """Start a standalone ``lqr_fallback`` subprocess (extra ``-p`` arguments from the test)."""
+    extra = getattr(request, 'param', ())
+    proc = subprocess.Popen(command_line('lqr_fallback', '-p', f'control_rate:={RATE}',
+                                         '-p', 'sensor_timeout:=5.0', *extra),
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    from hip_reflex.model.robot_model import RobotModel
+    harness = Harness(RobotModel(), [])
+    yield harness, proc
+    harness.close()
+    proc.terminate()
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(timeout=10)
+
+
+def test_standalone_stage_lifecycle_over_dds(one_lqr):
+    from lifecycle_msgs.msg import Transition
+    h, proc = one_lqr
+    assert state_of(h, 'lqr_fallback') == 'active', proc.poll()  # autostart
+    for k in range(5):
+        assert feed(h, k * DT, x=0.002), f'no command at tick {k}'
+    before = len(h.commands)
+    assert change(h, 'lqr_fallback', Transition.TRANSITION_DEACTIVATE)
+    assert state_of(h, 'lqr_fallback') == 'inactive'
+    assert h.spin_until(lambda: len(h.commands) > before, 3.0)
+    for k in range(5, 10):
+        feed(h, k * DT, x=0.002)
+    h.spin_for(0.2)
+    assert len(h.commands) == before + 1  # one final safe command, then none
+    safe = h.commands[-1]
+    assert safe[0] == 0.0 and safe[2] == 0.0 and safe[1] != 0.0  # hips 0, knees held
+    assert change(h, 'lqr_fallback', Transition.TRANSITION_ACTIVATE)
+    out = feed(h, 10 * DT, x=0.002)
+    assert len(out) == 1 and out[0][0] != 0.0  # the LQR holds balance again
+
+
+@pytest.mark.parametrize('one_lqr', [('-p', 'autostart:=false')], indirect=True)
+def test_standalone_stage_without_autostart_waits_for_configure_and_activate(one_lqr):
+    from lifecycle_msgs.msg import Transition
+    h, proc = one_lqr
+    assert state_of(h, 'lqr_fallback') == 'unconfigured', proc.poll()
+    for k in range(3):
+        feed(h, k * DT)
+    assert h.commands == []
+    assert change(h, 'lqr_fallback', Transition.TRANSITION_CONFIGURE)
+    assert change(h, 'lqr_fallback', Transition.TRANSITION_ACTIVATE)
+    assert state_of(h, 'lqr_fallback') == 'active'
+    assert len(feed(h, 3 * DT, x=0.002)) == 1

@@ -21,11 +21,11 @@ from hip_reflex.estimation.detector import DetectorConfig, PushDetector
 from hip_reflex.nodes import diagnostics as diag
 from hip_reflex.nodes.conversions import make_estimator, state_to_msg
 from hip_reflex.nodes.layouts import LabelledArray, STATE_LABELS
+from hip_reflex.nodes.managed import ManagedNode
 from hip_reflex.nodes.params import ParameterRejected, ParamSpec, ValidatedParameters
 from hip_reflex.nodes.report import DisturbanceReport
 from hip_reflex.nodes.sensor_input import SensorInput
 from hip_reflex.nodes.shared import shared_config_from, SHARED_SPECS, SharedConfig
-from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
@@ -91,21 +91,23 @@ def classifier_config_from(values) -> ClassifierConfig:
     return ClassifierConfig(shared=shared, detector=detector)
 
 
-class DisturbanceClassifier(Node):
+class DisturbanceClassifier(ManagedNode):
     """
     The disturbance classifier node.
 
     Parameters
     ----------
     standalone : bool
-        True: subscribe the sensors itself; False: driven by ``reflex_node``.
+        True: subscribe the sensors itself, with a lifecycle of its own
+        (:mod:`hip_reflex.nodes.managed`; it detects and publishes only while
+        active); False: driven by ``reflex_node``.
     **kwargs
-        Passed to ``rclpy.node.Node``.
+        Passed to ``rclpy.lifecycle.LifecycleNode``.
 
     """
 
     def __init__(self, standalone: bool = True, **kwargs):
-        super().__init__('disturbance_classifier', **kwargs)
+        super().__init__('disturbance_classifier', managed_alone=standalone, **kwargs)
         self.diagnostics = diag.DiagnosticsReporter(self)
         self.parameters = ValidatedParameters(self, CLASSIFIER_SPECS, classifier_config_from,
                                               self._on_config)
@@ -123,6 +125,7 @@ class DisturbanceClassifier(Node):
             self.sensor_input = SensorInput(
                 self, make_estimator(self.config.shared), lambda: self.config.shared.tick,
                 self.diagnostics, self._standalone_tick, self.on_stale, self.on_resume)
+        self.autostart()
 
     @property
     def config(self) -> ClassifierConfig:
@@ -205,6 +208,9 @@ class DisturbanceClassifier(Node):
         self.diagnostics.set_level(diag.OK, 'sensors back: armed')
 
     def _standalone_tick(self, tick) -> None:
+        if not self._active:
+            self.diagnostics.count('ticks_inactive')
+            return
         self.step(tick)
         self.finish_tick()
 

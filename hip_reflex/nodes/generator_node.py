@@ -61,6 +61,7 @@ from hip_reflex.control.best_effort import BestEffortLimit
 from hip_reflex.control.command import COMMANDING as _COMMANDING
 from hip_reflex.control.commander import Commander, Mode
 from hip_reflex.control.commander_keeper import CommanderKeeper
+from hip_reflex.control.efforts import safe_efforts
 from hip_reflex.estimation.detector import DisturbanceEvent
 from hip_reflex.nodes import diagnostics as diag
 from hip_reflex.nodes.commands import CommandOutput
@@ -68,10 +69,10 @@ from hip_reflex.nodes.conversions import make_estimator
 from hip_reflex.nodes.generator_config import (generator_config_from, GENERATOR_SPECS,
                                                GeneratorConfig)
 from hip_reflex.nodes.generator_report import GeneratorReport, LATCHED_QOS
+from hip_reflex.nodes.managed import ManagedNode
 from hip_reflex.nodes.params import ValidatedParameters
 from hip_reflex.nodes.report import DisturbanceReport
 from hip_reflex.nodes.sensor_input import SensorInput
-from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
@@ -93,27 +94,28 @@ def event_from_report(report: DisturbanceReport) -> DisturbanceEvent:
                             margin=report.margin, trigger='report', classification=None)
 
 
-class PrimitiveGenerator(Node):
+class PrimitiveGenerator(ManagedNode):
     """
     The primitive generator node.
 
     Parameters
     ----------
     standalone : bool
-        True: subscribe the sensors and the disturbance topic itself; False:
-        driven by ``reflex_node`` through :meth:`step`.
+        True: subscribe the sensors and the disturbance topic itself, with a
+        lifecycle of its own (:mod:`hip_reflex.nodes.managed`); False:
+        driven by ``reflex_node`` through :meth:`step` and its transitions.
     lqr_gain : callable, optional
         ``lqr_gain() -> K`` of the LQR node (composed mode: the follower's
         feedback and the Commander's tail use the LQR node's K); default: the
         tuned gain on the node's LIPFM.  Standalone the online identification
         is off (the standalone LQR node could not follow its gain).
     **kwargs
-        Passed to ``rclpy.node.Node``.
+        Passed to ``rclpy.lifecycle.LifecycleNode``.
 
     """
 
     def __init__(self, standalone: bool = True, **kwargs):
-        super().__init__('primitive_generator', **kwargs)
+        super().__init__('primitive_generator', managed_alone=standalone, **kwargs)
         self.diagnostics = diag.DiagnosticsReporter(self)
         self.parameters = ValidatedParameters(self, GENERATOR_SPECS, generator_config_from,
                                               self._on_config)
@@ -123,6 +125,7 @@ class PrimitiveGenerator(Node):
         self._keeper = CommanderKeeper(standalone)
         self._best_effort = BestEffortLimit()
         self._last_command = None  # the Commander's Command of the last tick
+        self._last_estimate = None  # the estimate of the last tick (for the safe command)
         self._pending_report = None
         self.reporter.publish_active(False)
         self.diagnostics.set_level(diag.OK, 'standing: no primitive')
@@ -135,6 +138,7 @@ class PrimitiveGenerator(Node):
             self.create_subscription(Float64MultiArray, 'disturbance_classifier/disturbance',
                                      self._on_disturbance_msg,
                                      QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        self.autostart()
 
     @property
     def config(self) -> GeneratorConfig:
@@ -218,6 +222,7 @@ class PrimitiveGenerator(Node):
         if report is not None and self.config.controller != 'lqr':
             event = event_from_report(report)
         cmd = commander.tick(tick.stamp, tick.estimate, event)
+        self._last_estimate = tick.estimate
         if event is not None:
             self.reporter.plan(self.config, report, cmd, (time.perf_counter() - started) * 1e6)
         self.reporter.identification(commander, self._keeper.identifier_builds)
@@ -240,11 +245,41 @@ class PrimitiveGenerator(Node):
     def cancel(self, why: str) -> None:
         """Drop the running primitive (used when the sensors go stale)."""
         commander = self._commander
-        if commander is not None and (self.reporter.active or commander.mode in _COMMANDING):
+        if commander is not None and self.commanding:
             self.get_logger().warning(f'primitive cancelled: {why}')
             commander.reset()
         if self.reporter.active:
             self.reporter.finish()
+
+    @property
+    def commanding(self) -> bool:
+        """Return whether this node sent the last tick's command (a primitive or best effort)."""
+        commander = self._commander
+        return self.reporter.active or (commander is not None and commander.mode in _COMMANDING)
+
+    def send_safe_command(self) -> None:
+        """Publish the safe command: hips 0, knees the gravity feed-forward."""
+        model = self.config.shared.model
+        self.command.publish(safe_efforts(model, self._last_estimate), model)
+
+    # ------------------------------------------------------------------ lifecycle
+    def activated(self) -> None:
+        """Active: from the LQR holding balance (no primitive carried over)."""
+        self.cancel('activated: LQR')
+        self.diagnostics.set_level(diag.OK, 'active: standing, no primitive')
+
+    def deactivated(self, why: str) -> None:
+        """Inactive: cancel a primitive; the safe command if this node was commanding."""
+        was_commanding = self.commanding
+        self.cancel(why)
+        if was_commanding:
+            self.send_safe_command()
+        self.diagnostics.set_level(diag.OK, f'inactive ({why}): not commanding')
+
+    def final_command(self) -> None:
+        """At process stop: the safe command if this node was commanding (else the LQR's)."""
+        if self._active and self.commanding:
+            self.send_safe_command()
 
     def on_stale(self, silent: float) -> None:
         """Sensors silent: cancel, report STALE (the LQR sends the safe command)."""
@@ -253,12 +288,18 @@ class PrimitiveGenerator(Node):
         self.diagnostics.set_level(diag.STALE, 'sensors stale: primitive cancelled')
 
     def _standalone_tick(self, tick) -> None:
+        if not self._active:
+            self.diagnostics.count('ticks_inactive')
+            return
         if self.diagnostics.level == diag.STALE:
             self.diagnostics.set_level(diag.OK, 'sensors back')
         self.step(tick)
 
     def _on_disturbance_msg(self, msg: Float64MultiArray) -> None:
         """Standalone: plan at once (published now, commanded from the next tick)."""
+        if not self._active:
+            self.diagnostics.count('disturbances_inactive')
+            return
         try:
             report = DisturbanceReport.from_msg(msg)
         except (ValueError, TypeError) as exc:

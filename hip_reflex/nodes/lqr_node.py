@@ -49,11 +49,11 @@ from hip_reflex.estimation.adaptation import AdaptationConfig
 from hip_reflex.nodes import diagnostics as diag
 from hip_reflex.nodes.commands import CommandOutput
 from hip_reflex.nodes.conversions import make_estimator, stamp_to_seconds
+from hip_reflex.nodes.managed import ManagedNode
 from hip_reflex.nodes.params import ParameterRejected, ParamSpec, ValidatedParameters
 from hip_reflex.nodes.sensor_input import SensorInput
 from hip_reflex.nodes.shared import shared_config_from, SHARED_SPECS, SharedConfig
 import numpy as np
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool
 from trajectory_msgs.msg import JointTrajectory
@@ -105,7 +105,7 @@ def lqr_config_from(values) -> LqrConfig:
     return LqrConfig(shared=shared, q=q, r=r, gain=tuple(float(k) for k in gain))
 
 
-class LqrFallback(Node):
+class LqrFallback(ManagedNode):
     """
     The LQR fallback node.
 
@@ -113,7 +113,9 @@ class LqrFallback(Node):
     ----------
     standalone : bool
         True: subscribe the sensors and the generator's ``~/active`` and
-        ``~/plan`` itself; False: driven by ``reflex_node`` through :meth:`step`.
+        ``~/plan`` itself, with a lifecycle of its own
+        (:mod:`hip_reflex.nodes.managed`); False: driven by ``reflex_node``
+        through :meth:`step` and its transitions.
     primitive_active : callable, optional
         In-process arbiter ``primitive_active(stamp) -> bool`` (composed mode).
     command_source : callable, optional
@@ -121,14 +123,14 @@ class LqrFallback(Node):
         Commander's command of the current tick, which this node publishes
         when no primitive covers the tick (composed mode: one control path).
     **kwargs
-        Passed to ``rclpy.node.Node``.
+        Passed to ``rclpy.lifecycle.LifecycleNode``.
 
     """
 
     def __init__(self, standalone: bool = True,
                  primitive_active: Optional[Callable[[float], bool]] = None,
                  command_source: Optional[Callable[[], object]] = None, **kwargs):
-        super().__init__('lqr_fallback', **kwargs)
+        super().__init__('lqr_fallback', managed_alone=standalone, **kwargs)
         self.diagnostics = diag.DiagnosticsReporter(self)
         self.parameters = ValidatedParameters(self, LQR_SPECS, lqr_config_from, self._on_config)
         self.command = CommandOutput(self, self.diagnostics)
@@ -152,6 +154,7 @@ class LqrFallback(Node):
             self.sensor_input = SensorInput(
                 self, make_estimator(self.config.shared), lambda: self.config.shared.tick,
                 self.diagnostics, self.step, self.on_stale, self.on_resume)
+        self.autostart()
 
     @property
     def config(self) -> LqrConfig:
@@ -179,6 +182,9 @@ class LqrFallback(Node):
         """
         est = tick.estimate
         self._last_estimate = est
+        if not self._active:
+            self.diagnostics.count('ticks_inactive')
+            return False
         if self._primitive_active(tick.stamp):
             return False
         config = self.config
@@ -224,19 +230,32 @@ class LqrFallback(Node):
         command it got, so the robot's controller needs a command timeout of
         its own for the case the reflex dies without a word (docs/nodes.md).
         """
+        if not self._active:  # inactive: its final safe command went out at deactivate
+            return
         self.send_safe_command()
         if not self.command.wait_delivered(0.5):
             self.get_logger().warning('final safe command not acknowledged within 0.5 s')
 
     def on_stale(self, silent: float) -> None:
-        """Sensors silent: send the safe command, report STALE."""
-        self.send_safe_command()
+        """Sensors silent: send the safe command (while active), report STALE."""
+        if self._active:
+            self.send_safe_command()
         if not self.stale:
             self.stale = True
             self.diagnostics.count('stale_episodes')
         self.diagnostics.update(sensor_silence_s=silent)
         self.diagnostics.set_level(diag.STALE, 'sensors stale: safe command (hips 0, knees '
                                    'standing feed-forward)')
+
+    def deactivated(self, why: str) -> None:
+        """Inactive: one final safe command, then none."""
+        self.send_safe_command()
+        self.diagnostics.set_level(diag.OK, f'inactive ({why}): not commanding (one final '
+                                   'safe command sent)')
+
+    def activated(self) -> None:
+        """Active: hold balance from the next tick on."""
+        self.diagnostics.set_level(diag.OK, 'holding balance')
 
     def on_resume(self) -> None:
         """Sensors back: leave STALE."""

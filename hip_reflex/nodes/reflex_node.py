@@ -20,15 +20,17 @@ exactly one effort command goes out per tick by construction (the
 single-commander rule), with no DDS hop between sensor and command.  The
 three nodes keep their own names, parameters, publishers and diagnostics.
 
-Managed (``rclpy.lifecycle``): ``reflex_node`` is a lifecycle node and, with
-``autostart`` (the default), brings itself to *active* at start-up.
-Deactivating (``ros2 lifecycle set /reflex_node deactivate``) cancels a
-running primitive, sends one final safe command (hips 0 N m, knees the
-gravity feed-forward; on both command publishers, so that it is the last
-command from either) and stops commanding; the estimator keeps running.
-Activating again resumes with the LQR holding balance.  With
-``autostart:=false`` nothing is commanded until ``configure`` and
-``activate``.  The standalone stages are plain nodes (for inspection).
+Managed (``rclpy.lifecycle``, :mod:`hip_reflex.nodes.managed`):
+``reflex_node`` is a lifecycle node and, with ``autostart`` (the default),
+brings itself to *active* at start-up; it takes the three stages through
+each of its transitions.  Deactivating (``ros2 lifecycle set /reflex_node
+deactivate``) cancels a running primitive and stops commanding after one
+final safe command (hips 0 N m, knees the gravity feed-forward): the LQR
+node's, and the generator's too if it was commanding (two writers share the
+command topic and DDS orders per writer only, so both writers' last command
+is safe); the estimator keeps running.  Activating again resumes with the
+LQR holding balance.  With ``autostart:=false`` nothing is commanded until
+``configure`` and ``activate``.
 """
 
 from hip_reflex.nodes import diagnostics as diag
@@ -36,19 +38,15 @@ from hip_reflex.nodes.classifier_node import DisturbanceClassifier
 from hip_reflex.nodes.conversions import make_estimator
 from hip_reflex.nodes.generator_node import PrimitiveGenerator
 from hip_reflex.nodes.lqr_node import LqrFallback
+from hip_reflex.nodes.managed import AUTOSTART, ManagedNode
 from hip_reflex.nodes.params import ValidatedParameters
 from hip_reflex.nodes.sensor_input import SensorInput
 from hip_reflex.nodes.shared import shared_config_from, SHARED_SPECS
-from hip_reflex.param_spec import ParamSpec
-from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
-#: ``reflex_node``'s own parameter (not shared with the stages).
-AUTOSTART = ParamSpec('autostart', True, 'Configure and activate by itself at start-up; '
-                      'false: command nothing until `ros2 lifecycle set` configure and '
-                      'activate', '-', read_only=True)
+__all__ = ['AUTOSTART', 'main', 'ReflexNode']
 
 
-class ReflexNode(LifecycleNode):
+class ReflexNode(ManagedNode):
     """
     The composed reflex: owns the sensor path and drives the three nodes.
 
@@ -61,8 +59,6 @@ class ReflexNode(LifecycleNode):
 
     def __init__(self, **kwargs):
         super().__init__('reflex_node', **kwargs)
-        self._active = False  # lifecycle: commands only while active
-        self.declare_parameter(AUTOSTART.name, AUTOSTART.default, AUTOSTART.descriptor())
         self.diagnostics = diag.DiagnosticsReporter(self)
         self.parameters = ValidatedParameters(self, SHARED_SPECS, shared_config_from,
                                               self._on_config)
@@ -84,78 +80,38 @@ class ReflexNode(LifecycleNode):
             lambda: self.parameters.config.tick, self.diagnostics, self._on_tick,
             self._on_stale, self._on_resume)
         self.diagnostics.set_level(diag.OK, 'unconfigured: not commanding')
-        if self.get_parameter(AUTOSTART.name).value:
-            self.trigger_configure()
-            self.trigger_activate()
+        self.autostart()
 
     # ------------------------------------------------------------------ lifecycle
-    @property
-    def active(self) -> bool:
-        """Return whether the reflex commands (lifecycle state *active*)."""
-        return self._active
+    def _stages(self):
+        return (self.classifier, self.generator, self.lqr)
 
-    def on_configure(self, state) -> TransitionCallbackReturn:
-        """Configure: everything is built and validated at construction."""
+    def configured(self) -> None:
+        """Configure the stages (everything is built and validated at construction)."""
+        for stage in self._stages():
+            stage.trigger_configure()
         self.diagnostics.set_level(diag.OK, 'inactive: not commanding')
-        return TransitionCallbackReturn.SUCCESS
 
-    def on_activate(self, state) -> TransitionCallbackReturn:
-        """Activate: command again, from the LQR holding balance."""
-        self.generator.cancel('activated: LQR')
-        self._active = True
+    def activated(self) -> None:
+        """Activate the stages: command again, from the LQR holding balance."""
+        for stage in self._stages():
+            stage.trigger_activate()
         self.diagnostics.set_level(diag.OK, 'active: commanding')
         self.get_logger().info('active: commanding')
-        return TransitionCallbackReturn.SUCCESS
 
-    def on_deactivate(self, state) -> TransitionCallbackReturn:
-        """Deactivate: cancel a primitive, send one final safe command, stop commanding."""
-        self._stop_commanding('deactivated')
-        self.diagnostics.set_level(diag.OK, 'inactive: not commanding (one final safe '
-                                   'command sent)')
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_cleanup(self, state) -> TransitionCallbackReturn:
-        """Clean up: nothing to release (the nodes live as long as the process)."""
-        self.diagnostics.set_level(diag.OK, 'unconfigured: not commanding')
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_shutdown(self, state) -> TransitionCallbackReturn:
-        """Shut down (the lifecycle transition): a final safe command if it was commanding."""
-        if self._active:
-            self._stop_commanding('shut down')
-        return TransitionCallbackReturn.SUCCESS
-
-    def _stop_commanding(self, why: str) -> None:
-        self.generator.cancel(why)
-        self._active = False
-        self._send_safe_command_on_both()
+    def deactivated(self, why: str) -> None:
+        """Deactivate the stages: a primitive cancelled, one final safe command, then none."""
+        for stage in self._stages():
+            stage.trigger_deactivate()
+        self.diagnostics.set_level(diag.OK, f'inactive ({why}): not commanding (one final '
+                                   'safe command sent)')
         self.get_logger().info(f'{why}: one final safe command, then no commands')
 
-    def _send_safe_command_on_both(self) -> None:
-        """
-        Publish the safe command on the generator's and on the LQR's command publisher.
-
-        Two writers share the command topic and DDS orders messages per
-        writer only: the robot may receive the generator's last primitive
-        command after the LQR's safe one.  Sent by both, the safe command is
-        the last one the robot gets from either.
-        """
-        self._send_safe_command_on_the_generator()
-        self.lqr.send_safe_command()
-
-    def _send_safe_command_on_the_generator(self) -> None:
-        self.generator.command.publish(self.lqr.safe_command(), self.parameters.config.model)
-
-    def final_command(self) -> None:
-        """
-        At process stop: the safe command on the generator's publisher too.
-
-        The runner then calls :meth:`LqrFallback.final_command` (the safe
-        command on its publisher, waiting for the acknowledgement), so the
-        last command from either writer is safe.
-        """
-        if self._active:
-            self._send_safe_command_on_the_generator()
+    def cleaned_up(self) -> None:
+        """Clean up the stages."""
+        for stage in self._stages():
+            stage.trigger_cleanup()
+        self.diagnostics.set_level(diag.OK, 'unconfigured: not commanding')
 
     def _share_time_source(self) -> None:
         """
@@ -170,7 +126,7 @@ class ReflexNode(LifecycleNode):
         time source, hence ``_time_source``.
         """
         source = self._time_source
-        for stage in (self.classifier, self.generator, self.lqr):
+        for stage in self._stages():
             stage._time_source.detach_node()
             source.attach_clock(stage.get_clock())
 
