@@ -15,6 +15,7 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
@@ -30,7 +31,10 @@
   <exec_depend>python3-yaml</exec_depend>
   <!-- rosdep keys as in ros/rosdistro rosdep/python.yaml (checked at 8468e88, 2026-08):
        pybullet and rosbags exist only as pip keys; mcap-ros2-support brings mcap.
-       pybullet: the simulator; matplotlib and mcap: the demo's plots and bags. -->
+       pybullet: the simulator; matplotlib and mcap: the demo's plots and bags.  The
+       reflex executables import none of them (test_nodes_standalone runs reflex_node
+       with them shadowed); they are exec_depends because sim_bridge and push_demo,
+       which this one package also installs, need them. -->
   <exec_depend>python3-pybullet-pip</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>mcap-ros2-support</exec_depend>

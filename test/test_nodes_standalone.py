@@ -13,6 +13,7 @@ Also: a refused start-up parameter ends the executable with the reason.
 import math
 import os
 from pathlib import Path
+import signal
 import subprocess
 import sys
 
@@ -206,3 +207,40 @@ def test_standalone_stage_without_autostart_waits_for_configure_and_activate(one
     assert change(h, 'lqr_fallback', Transition.TRANSITION_ACTIVATE)
     assert state_of(h, 'lqr_fallback') == 'active'
     assert len(feed(h, 3 * DT, x=0.002)) == 1
+
+
+#: What only the simulator, the demo and the tests need.
+SIM_DEMO_TEST_ONLY = ('pybullet', 'pybullet_data', 'matplotlib', 'mcap', 'mcap_ros2', 'rosbags')
+
+
+def test_the_reflex_runs_where_pybullet_matplotlib_and_bag_libraries_are_missing(ros, tmp_path):
+    # Shadow each library with a module that fails to import, first on the path.
+    for name in SIM_DEMO_TEST_ONLY:
+        (tmp_path / f'{name}.py').write_text(f"raise ImportError('{name} is not installed')\n")
+    env = dict(os.environ, PYTHONPATH=f'{tmp_path}{os.pathsep}{os.environ.get("PYTHONPATH", "")}')
+    for name in SIM_DEMO_TEST_ONLY:  # the shadowing works
+        probe = subprocess.run([sys.executable, '-c', f'import {name}'], env=env,
+                               capture_output=True, text=True, timeout=60)
+        assert probe.returncode != 0 and 'is not installed' in probe.stderr, name
+    proc = subprocess.Popen(command_line('reflex_node', '-p', f'control_rate:={RATE}',
+                                         '-p', 'sensor_timeout:=5.0'), env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    from hip_reflex.model.robot_model import RobotModel
+    h = Harness(RobotModel(), [])
+    try:
+        assert h.spin_until(lambda: h.joint_pub.get_subscription_count() >= 1
+                            and h.imu_pub.get_subscription_count() >= 1
+                            and h.node.count_publishers('/effort_controller/commands') >= 1,
+                            30.0), proc.poll()
+        commanded = [feed(h, k * DT, x=0.002) for k in range(8)]
+        assert all(len(out) == 1 for out in commanded[3:]), commanded  # after discovery
+    finally:
+        h.close()
+        proc.send_signal(signal.SIGINT)
+        try:
+            output, _ = proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            output, _ = proc.communicate(timeout=10)
+    assert proc.returncode == 0, output
+    assert 'Traceback' not in output and 'is not installed' not in output, output
