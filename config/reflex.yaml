@@ -19,13 +19,15 @@
     tau_max: 20.0             # [N m] total hip torque (each hip: tau_max / 2)
     knee_torque_limit: 50.0   # [N m] per knee
     gravity: 9.81             # [m/s^2]
-    # The controller's LIPFM (detector, planner, LQR design): by default the
-    # effective model identified on the simulated SEA biped (docs/control.md,
-    # control_defaults.IDENTIFIED); put your robot's identified values here.
+    # The controller's LIPFM (detector, planner, LQR design) follows the robot
+    # model above: its rigid LIPFM times these factors, by default the ones
+    # identified on the simulated SEA biped (docs/control.md,
+    # control_defaults.IDENTIFIED_SCALE); put your robot's identified factors
+    # (identified value / the robot model's) here.
     lipfm:
-      mass: 22.0397           # [kg] (nominal robot: 21.8)
-      com_height: 0.40993     # [m] z0, omega = sqrt(g / z0)
-      inertia: 1.6119         # [kg m^2] J
+      mass_scale: 1.0109954        # [-] m = 22.0397 kg for the 21.8 kg above
+      com_height_scale: 1.024825   # [-] z0 = 0.40993 m, omega = sqrt(g / z0)
+      inertia_scale: 1.0074375     # [-] J = 1.6119 kg m^2
     # Knee height hold: F_z = M (g + k_p (z0 - z) - k_d z_dot).
     height_hold:
       stiffness: 400.0        # [1/s^2]

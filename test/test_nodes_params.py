@@ -179,8 +179,11 @@ def test_defaults_are_the_closed_loop_reflex_of_the_no_ros_runner(ros_context):
     reflex = controlled_reflex()
     try:
         lipfm = reflex.lqr.config.shared.lipfm
+        # The robot model's LIPFM scaled by the identified factors: the identified model.
         assert (lipfm.mass, lipfm.com_height, lipfm.inertia) == (
             IDENTIFIED.mass, IDENTIFIED.com_height, IDENTIFIED.inertia)
+        assert (lipfm.mass, lipfm.com_height, lipfm.inertia) == pytest.approx(
+            (22.0397, 0.40993, 1.6119), rel=1e-7)  # scripts/identify_sim.py's numbers
         # K from scipy's Riccati solver on the identified LIPFM with the tuned Q, R.
         a = np.array([[0, 1, 0, 0], [lipfm.omega ** 2, 0, 0, 0], [0, 0, 0, 1], [0, 0, 0, 0]],
                      float)
@@ -293,7 +296,7 @@ def test_model_off_closes_the_gate_with_a_warning_and_a_new_model_resets_it(ros_
         assert not harness.plans
         # New lipfm values: the identification starts afresh (trusted again).
         old = generator.identifier
-        assert generator.set_parameters([Parameter('lipfm.mass', value=25.0)])[0].successful
+        assert generator.set_parameters([Parameter('lipfm.mass_scale', value=1.15)])[0].successful
         harness.tick(0.05)
         assert generator.identifier is not old and generator.identifier.samples == 0
         assert generator._commander_for_tick().model_trusted

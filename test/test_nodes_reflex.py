@@ -47,8 +47,8 @@ def ros():
 #: are the closed-loop reflex on the identified model with the tuned weights,
 #: covered by test_e2e_paper).
 NOMINAL_OPEN_LOOP = {'controller': 'open_loop', 'torque_headroom': 1.0, 'theta_max': 0.0,
-                     'mu': 0.0, 'lipfm.mass': 21.8, 'lipfm.com_height': 0.4,
-                     'lipfm.inertia': 1.6, 'q': [400.0, 10.0, 20.0, 2.0], 'r': 0.05,
+                     'mu': 0.0, 'lipfm.mass_scale': 1.0, 'lipfm.com_height_scale': 1.0,
+                     'lipfm.inertia_scale': 1.0, 'q': [400.0, 10.0, 20.0, 2.0], 'r': 0.05,
                      # the harness's states are set, not the response to the torque:
                      # nothing to identify (test_nodes_params covers the setting)
                      'adaptation.enabled': False}
@@ -357,10 +357,15 @@ def test_one_change_of_the_robot_model_reaches_every_stage(rig):
     assert reflex.classifier.config.shared.model.trunk_mass == 24.0
     assert reflex.lqr.config.shared.model.trunk_mass == 24.0
     assert reflex.generator.config.shared.model.trunk_mass == 24.0
-    result = set_remote(h, 'reflex_node', 'lipfm.inertia', 1.7)
+    # The controller's LIPFM follows the robot model (scale 1 here): M = trunk + 2 legs.
+    legs = 2 * (h.model.thigh_mass + h.model.shank_mass)
+    for stage in (reflex.classifier, reflex.generator, reflex.lqr):
+        assert stage.config.shared.lipfm.mass == pytest.approx(24.0 + legs, rel=1e-12)
+    assert reflex.generator._commander_for_tick().params.mass == pytest.approx(24.0 + legs)
+    result = set_remote(h, 'reflex_node', 'lipfm.inertia_scale', 1.25)
     assert result.successful, result.reason
-    assert {n.get_parameter('lipfm.inertia').value for n in reflex.nodes()} == {1.7}
-    assert reflex.lqr.config.shared.lipfm.inertia == 1.7
+    assert {n.get_parameter('lipfm.inertia_scale').value for n in reflex.nodes()} == {1.25}
+    assert reflex.lqr.config.shared.lipfm.inertia == pytest.approx(1.25 * h.model.trunk_inertia)
     # A refused value changes no node.
     result = set_remote(h, 'lqr_fallback', 'trunk_mass', -3.0)
     assert not result.successful

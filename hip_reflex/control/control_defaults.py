@@ -5,7 +5,9 @@ Default model and LQR of the closed-loop reflex: the deployed values.
   biped identified by :mod:`hip_reflex.estimation.identification` (``scripts/identify_sim.py``;
   numbers and residuals in docs/control.md).  They differ from the nominal
   ``RobotModel().lipfm_params()`` because the legs (1.8 kg of 21.8 kg) swing
-  with the trunk and the foot rolls.
+  with the trunk and the foot rolls.  :data:`IDENTIFIED_SCALE` is that
+  difference as factors, and :func:`effective_lipfm` applies them to any
+  robot model: the nodes' LIPFM follows their robot model.
 * :data:`TORQUE_HEADROOM`, :data:`THETA_MAX` and :data:`MU` are the
   planner's margins the nodes and the no-ROS runner deploy (one place:
   ``test_nodes_params`` checks the YAML and the node parameters against
@@ -21,16 +23,59 @@ import math
 
 from hip_reflex.control.lqr import design_lqr
 from hip_reflex.model.lipfm import LipfmParams
+from hip_reflex.model.robot_model import RobotModel
 import numpy as np
 
-__all__ = ['IDENTIFIED', 'IDENTIFIED_DELAY', 'MU', 'THETA_MAX', 'TORQUE_HEADROOM', 'TUNED_Q',
-           'TUNED_R', 'lqr_gain', 'tuned_gain']
+__all__ = ['effective_lipfm', 'IDENTIFIED', 'IDENTIFIED_DELAY', 'IDENTIFIED_SCALE', 'MU',
+           'THETA_MAX', 'TORQUE_HEADROOM', 'TUNED_Q', 'TUNED_R', 'lqr_gain', 'tuned_gain']
 
-#: Effective LIPFM of the simulated SEA biped (``scripts/identify_sim.py``):
-#: ``omega = sqrt(g / com_height)``, torque gain ``1 / (mass com_height)``,
-#: ``inertia``.  ``tau_max`` is the hip limit, not identified.
-IDENTIFIED = LipfmParams(mass=22.0397, com_height=0.40993, inertia=1.6119,
-                         tau_max=20.0)
+#: The effective LIPFM of the simulated SEA biped (``scripts/identify_sim.py``:
+#: m = 22.0397 kg, z0 = 0.40993 m, J = 1.6119 kg m^2 for the nominal 21.8 kg,
+#: 0.4 m, 1.6 kg m^2) as factors on the rigid LIPFM of the robot model
+#: (``RobotModel.lipfm_params()``): (mass, com_height, inertia) [-].
+IDENTIFIED_SCALE = (1.0109954, 1.024825, 1.0074375)
+
+
+def effective_lipfm(model: RobotModel, scale=IDENTIFIED_SCALE) -> LipfmParams:
+    """
+    Return the controller's LIPFM of a robot model: its rigid LIPFM scaled.
+
+    ``m = s_m M``, ``z0 = s_z z_CoM``, ``J = s_J J_trunk`` with the robot
+    model's whole-body mass ``M``, CoM height and trunk pitch inertia
+    (:meth:`RobotModel.lipfm_params`, the LIPFM of paper Eq. 1-3); ``tau_max``
+    and ``g`` are the model's.  The default factors are the simulated SEA
+    biped's (:data:`IDENTIFIED_SCALE`): for ``RobotModel()`` this is
+    :data:`IDENTIFIED`.
+
+    Parameters
+    ----------
+    model : RobotModel
+        Masses, lengths and limits.
+    scale : tuple of 3 float
+        ``(s_m, s_z, s_J)``, each finite and > 0 [-].
+
+    Raises
+    ------
+    ValueError
+        If ``scale`` is not three finite positive numbers.
+
+    """
+    values = tuple(scale)
+    if len(values) != 3 or any(isinstance(v, bool) or not math.isfinite(float(v))
+                               or float(v) <= 0.0 for v in values):
+        raise ValueError(f'scale must be 3 finite numbers > 0 (mass, com_height, inertia), '
+                         f'got {scale!r}')
+    rigid = model.lipfm_params()
+    s_m, s_z, s_j = (float(v) for v in values)
+    return LipfmParams(mass=s_m * rigid.mass, com_height=s_z * rigid.com_height,
+                       inertia=s_j * rigid.inertia, tau_max=rigid.tau_max,
+                       gravity=rigid.gravity)
+
+
+#: Effective LIPFM of the simulated SEA biped, :data:`IDENTIFIED_SCALE` on
+#: ``RobotModel()``: ``omega = sqrt(g / com_height)``, torque gain
+#: ``1 / (mass com_height)``, ``inertia``.  ``tau_max`` is the hip limit, not identified.
+IDENTIFIED = effective_lipfm(RobotModel())
 
 #: Effective delay of the hip torque behind the command [s] (identified with
 #: the parameters; the SEA's lag, docs/simulation.md).

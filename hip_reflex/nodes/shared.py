@@ -6,19 +6,22 @@ The robot model (``ROBOT_SPECS``), the controller's LIPFM model
 diagnostics warn, and the tick settings are declared by every node;
 ``config/reflex.yaml`` sets them once under ``/**``.
 
-The LIPFM model of the controller (detector, planner, LQR design) is NOT the
-nominal ``RobotModel.lipfm_params()`` but, by default, the effective model
-identified on the simulated SEA biped (``hip_reflex.control.control_defaults.IDENTIFIED``,
-docs/control.md): ``lipfm.mass``, ``lipfm.com_height`` and ``lipfm.inertia``
-are parameters so that a user puts their own robot's identified values in
-YAML; ``tau_max`` and ``gravity`` come from the robot model.
+The LIPFM model of the controller (detector, planner, LQR design) follows the
+robot model: its rigid LIPFM (``RobotModel.lipfm_params()``: whole-body mass,
+CoM height, trunk inertia, tau_max, gravity) scaled by ``lipfm.mass_scale``,
+``lipfm.com_height_scale`` and ``lipfm.inertia_scale``
+(``hip_reflex.control.control_defaults.effective_lipfm``).  The default
+factors are the ones identified on the simulated SEA biped
+(``control_defaults.IDENTIFIED_SCALE``, docs/control.md); a user puts their
+own robot's identified factors in YAML.  So one change of the robot model
+reaches the controller's LIPFM too.
 """
 
 from dataclasses import dataclass
 import math
 from typing import Any, Mapping, Optional, Tuple
 
-from hip_reflex.control.control_defaults import IDENTIFIED
+from hip_reflex.control.control_defaults import effective_lipfm, IDENTIFIED_SCALE
 from hip_reflex.estimation.imu_frame import mounting_quaternion
 from hip_reflex.model.lipfm import LipfmParams
 from hip_reflex.model.robot_model import RobotModel
@@ -26,14 +29,15 @@ from hip_reflex.model.virtual_leg import HeightGains
 from hip_reflex.nodes.params import (ParameterRejected, ParamSpec, robot_model_from, ROBOT_SPECS,
                                      tick_config_from, TICK_SPECS, TickConfig)
 
-#: The controller's LIPFM model (defaults: identified on the simulated SEA biped).
+#: The controller's LIPFM as factors on the robot model's (defaults: identified on the
+#: simulated SEA biped).
 LIPFM_SPECS: Tuple[ParamSpec, ...] = (
-    ParamSpec('lipfm.mass', IDENTIFIED.mass, 'Effective LIPFM mass m of the controller '
-              '(identified; the nominal robot has 21.8 kg)', 'kg', 0.01, 1000.0),
-    ParamSpec('lipfm.com_height', IDENTIFIED.com_height, 'Effective LIPFM CoM height z0 '
-              '(omega = sqrt(g / z0)) of the controller (identified)', 'm', 0.01, 5.0),
-    ParamSpec('lipfm.inertia', IDENTIFIED.inertia, 'Effective LIPFM trunk pitch inertia J '
-              'of the controller (identified)', 'kg m^2', 1.0e-4, 1000.0),
+    ParamSpec('lipfm.mass_scale', IDENTIFIED_SCALE[0], 'Effective LIPFM mass m over the '
+              "robot's whole-body mass (identified; 1: the rigid model)", '-', 0.2, 5.0),
+    ParamSpec('lipfm.com_height_scale', IDENTIFIED_SCALE[1], 'Effective LIPFM CoM height z0 '
+              '(omega = sqrt(g / z0)) over com_height (identified)', '-', 0.2, 5.0),
+    ParamSpec('lipfm.inertia_scale', IDENTIFIED_SCALE[2], 'Effective LIPFM trunk pitch '
+              'inertia J over trunk_inertia (identified)', '-', 0.2, 5.0),
 )
 
 SHARED_SPECS: Tuple[ParamSpec, ...] = ROBOT_SPECS + LIPFM_SPECS + (
@@ -60,8 +64,7 @@ class SharedConfig:
     model : RobotModel
         Masses, lengths, limits, joint names.
     lipfm : LipfmParams
-        The controller's LIPFM: ``lipfm.mass``, ``lipfm.com_height``,
-        ``lipfm.inertia``; ``tau_max`` and ``gravity`` of the robot model.
+        The controller's LIPFM: the robot model's scaled by ``lipfm.*_scale``.
     height_gains : HeightGains
         Knee height-hold gains.
     margin_warn : float
@@ -88,10 +91,9 @@ def shared_config_from(values: Mapping[str, Any]) -> SharedConfig:
     """Build the :class:`SharedConfig`; raise ParameterRejected naming the parameter."""
     model = robot_model_from(values)
     try:
-        lipfm = LipfmParams(mass=float(values['lipfm.mass']),
-                            com_height=float(values['lipfm.com_height']),
-                            inertia=float(values['lipfm.inertia']),
-                            tau_max=float(model.hip_torque_limit), gravity=float(model.gravity))
+        lipfm = effective_lipfm(model, (values['lipfm.mass_scale'],
+                                        values['lipfm.com_height_scale'],
+                                        values['lipfm.inertia_scale']))
     except ValueError as exc:
         raise ParameterRejected(f'lipfm: {exc}') from exc
     gains = HeightGains(float(values['height_hold.stiffness']),
