@@ -26,8 +26,9 @@ from hip_reflex.model.lipfm import LipfmParams
 from hip_reflex.model.robot_model import RobotModel
 import numpy as np
 
-__all__ = ['effective_lipfm', 'IDENTIFIED', 'IDENTIFIED_DELAY', 'IDENTIFIED_SCALE', 'MU',
-           'THETA_MAX', 'TORQUE_HEADROOM', 'TUNED_Q', 'TUNED_R', 'lqr_gain', 'tuned_gain']
+__all__ = ['effective_lipfm', 'IDENTIFIED', 'IDENTIFIED_DELAY', 'IDENTIFIED_SCALE',
+           'lipfm_scale', 'MU', 'THETA_MAX', 'TORQUE_HEADROOM', 'TUNED_Q', 'TUNED_R', 'lqr_gain',
+           'tuned_gain']
 
 #: The effective LIPFM of the simulated SEA biped (``scripts/identify_sim.py``:
 #: m = 22.0397 kg, z0 = 0.40993 m, J = 1.6119 kg m^2 for the nominal 21.8 kg,
@@ -70,6 +71,19 @@ def effective_lipfm(model: RobotModel, scale=IDENTIFIED_SCALE) -> LipfmParams:
     return LipfmParams(mass=s_m * rigid.mass, com_height=s_z * rigid.com_height,
                        inertia=s_j * rigid.inertia, tau_max=rigid.tau_max,
                        gravity=rigid.gravity)
+
+
+def lipfm_scale(identified: LipfmParams, model: RobotModel):
+    """
+    Return the factors ``(s_m, s_z, s_J)`` that turn ``model``'s LIPFM into ``identified``.
+
+    The inverse of :func:`effective_lipfm`: an identified LIPFM (mass, CoM
+    height, inertia) over the robot model's rigid one; what goes into the
+    ``lipfm.*_scale`` parameters.
+    """
+    rigid = model.lipfm_params()
+    return (identified.mass / rigid.mass, identified.com_height / rigid.com_height,
+            identified.inertia / rigid.inertia)
 
 
 #: Effective LIPFM of the simulated SEA biped, :data:`IDENTIFIED_SCALE` on
