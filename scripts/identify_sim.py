@@ -5,7 +5,8 @@ The tuned LQR keeps the robot up while a seeded multi-sine hip torque
 excites it; the estimator's output and the commanded hip torque are logged
 and fitted by :func:`hip_reflex.estimation.identification.identify_lipfm`.  Prints the
 identified values (they are the defaults in hip_reflex/control/control_defaults.py and
-docs/control.md) and the residuals; ``--json PATH`` writes them.
+docs/control.md), the residuals, and the ``lipfm.*_scale`` parameters they give
+(identified over the robot model's rigid LIPFM); ``--json PATH`` writes them.
 
     PYTHONPATH=. .venv/bin/python scripts/identify_sim.py [--seed 0] [--seconds 8]
 """
@@ -15,7 +16,7 @@ import dataclasses
 import json
 import math
 
-from hip_reflex.control.control_defaults import lqr_gain, TUNED_Q, TUNED_R
+from hip_reflex.control.control_defaults import lipfm_scale, lqr_gain, TUNED_Q, TUNED_R
 from hip_reflex.estimation.estimator import Estimator, ImuSample, JointSample
 from hip_reflex.estimation.identification import identify_lipfm
 from hip_reflex.model.robot_model import RobotModel
@@ -72,6 +73,9 @@ def main():
                       'torque_gain': 1.0 / (nominal.mass * nominal.com_height),
                       'inertia': nominal.inertia, 'com_height': nominal.com_height,
                       'mass': nominal.mass}
+    scale = lipfm_scale(ident.lipfm_params(nominal.tau_max), RobotModel())
+    out['parameters'] = dict(zip(('lipfm.mass_scale', 'lipfm.com_height_scale',
+                                  'lipfm.inertia_scale'), scale))
     for key, value in out.items():
         print(f'{key:24s} {value}')
     if args.json:
