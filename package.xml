@@ -29,17 +29,16 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- rosdep keys as in ros/rosdistro rosdep/python.yaml (checked at 8468e88, 2026-08):
-       pybullet and rosbags exist only as pip keys; mcap-ros2-support brings mcap.
-       pybullet: the simulator; matplotlib and mcap: the demo's plots and bags. -->
+       pybullet and rosbags exist only as pip keys.
+       pybullet: the simulator; matplotlib and rosbags: the demo's plots and bags. -->
   <exec_depend>python3-pybullet-pip</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>mcap-ros2-support</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
-  <test_depend>python3-rosbags-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -99,8 +99,8 @@ def test_no_import_cycles(package):
 
 def test_the_reflex_entry_point_loads_no_simulator_plotting_or_bag_library():
     code = ('import sys; import hip_reflex.nodes.reflex_node; '
-            "print(sorted(m for m in ('pybullet', 'matplotlib', 'mcap', 'hip_reflex.eval') "
-            'if m in sys.modules))')
+            "print(sorted(m for m in ('pybullet', 'matplotlib', 'mcap', 'rosbags', "
+            "'hip_reflex.eval') if m in sys.modules))")
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          timeout=120, cwd='/')
     assert out.returncode == 0, out.stderr

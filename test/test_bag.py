@@ -1,117 +1,108 @@
-"""Tests of hip_reflex.eval.bag: rosbag2-compatible MCAP, read back by mcap_ros2 AND rosbags."""
+"""
+Tests of hip_reflex.eval.bag: bag directories written with rosbags, read back by AnyReader.
 
-from pathlib import Path
+A bag the project writes is a rosbag2 directory as ``ros2 bag record -s mcap``
+makes it: ``metadata.yaml`` (``rosbag2_bagfile_information``) next to the
+``.mcap``, which embeds the same metadata unwrapped, as rosbag2's MCAP plugin
+does.
+"""
 
-from hip_reflex.eval.bag import (BagError, BagWriter, message_definition, normalize_type_name,
-                                 read_topics, TopicQos, type_hash)
+import struct
+
+from hip_reflex.eval.bag import BagError, open_writer, read_topics, ROSBAG2_VERSION, TYPESTORE
+import numpy as np
 import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, \
+    QosTime
 import yaml
 
+ARRAY = 'std_msgs/msg/Float64MultiArray'
+FLAG = 'std_msgs/msg/Bool'
+LATCHED = Qos(QosHistory.KEEP_LAST, 1, QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL,
+              QosTime(0, 0), QosTime(0, 0), QosLiveliness.AUTOMATIC, QosTime(0, 0), False)
 
-def _rosbags_messages(path: Path):
-    from rosbags.highlevel import AnyReader
-    out = []
+
+def _array(values):
+    types = TYPESTORE.types
+    return types[ARRAY](layout=types['std_msgs/msg/MultiArrayLayout'](dim=[], data_offset=0),
+                        data=np.array(values, float))
+
+
+@pytest.fixture
+def written(tmp_path):
+    """Write a small bag with the project's writer; return its path and what was sent."""
+    path = tmp_path / 'run'
+    sent = [(1_000 + 10 * k, [0.1 * k, -0.2 * k]) for k in range(5)]
+    writer = open_writer(path)
+    commands = writer.add_connection('/cmd', ARRAY, typestore=TYPESTORE)
+    flag = writer.add_connection('/flag', FLAG, typestore=TYPESTORE,
+                                 offered_qos_profiles=[LATCHED])
+    for t, data in sent:
+        writer.write(commands, t, TYPESTORE.serialize_cdr(_array(data), ARRAY))
+    writer.write(flag, 1_025, TYPESTORE.serialize_cdr(TYPESTORE.types[FLAG](data=True), FLAG))
+    writer.close()
+    return path, sent
+
+
+def test_the_bag_is_a_directory_with_a_valid_rosbag2_metadata_yaml(written):
+    path, sent = written
+    (storage,) = path.glob('*.mcap')
+    info = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['version'] == ROSBAG2_VERSION == 9
+    assert info['storage_identifier'] == 'mcap'
+    assert info['relative_file_paths'] == [storage.name]
+    assert info['starting_time'] == {'nanoseconds_since_epoch': sent[0][0]}
+    assert info['duration'] == {'nanoseconds': sent[-1][0] - sent[0][0]}
+    assert info['message_count'] == len(sent) + 1
+    topics = {t['topic_metadata']['name']: t for t in info['topics_with_message_count']}
+    assert {name: t['message_count'] for name, t in topics.items()} == {'/cmd': 5, '/flag': 1}
+    flag = topics['/flag']['topic_metadata']
+    assert flag['type'] == FLAG and flag['serialization_format'] == 'cdr'
+    assert flag['type_description_hash'] == TYPESTORE.hash_rihs01(FLAG)
+    assert flag['type_description_hash'].startswith('RIHS01_')
+    (offered,) = flag['offered_qos_profiles']
+    assert offered['durability'] == 'transient_local' and offered['depth'] == 1
+    # The .mcap embeds the same metadata unwrapped (as rosbag2's MCAP plugin writes it).
+    data = storage.read_bytes()
+    at = data.index(b'serialized_metadata') + len(b'serialized_metadata')
+    (size,) = struct.unpack_from('<I', data, at)
+    embedded = yaml.safe_load(data[at + 4:at + 4 + size].decode())
+    assert 'rosbag2_bagfile_information' not in embedded
+    assert embedded == info
+
+
+def test_anyreader_gives_back_topics_types_counts_and_timestamps(written):
+    path, sent = written
     with AnyReader([path]) as reader:
-        for connection, stamp, raw in reader.messages():
-            out.append((connection.topic, stamp, reader.deserialize(raw, connection.msgtype)))
-    return out
+        assert {c.topic: c.msgtype for c in reader.connections} == {'/cmd': ARRAY, '/flag': FLAG}
+        assert {c.topic: c.msgcount for c in reader.connections} == {'/cmd': 5, '/flag': 1}
+        (flag,) = [c for c in reader.connections if c.topic == '/flag']
+        assert flag.ext.offered_qos_profiles == [LATCHED]
+        got = [(c.topic, t, reader.deserialize(raw, c.msgtype)) for c, t, raw in
+               reader.messages()]
+    assert [(t, m.data.tolist()) for topic, t, m in got if topic == '/cmd'] == sent
+    assert [(t, bool(m.data)) for topic, t, m in got if topic == '/flag'] == [(1_025, True)]
 
 
-def test_type_names_normalised_and_refused():
-    assert normalize_type_name('sensor_msgs/JointState') == 'sensor_msgs/msg/JointState'
-    assert normalize_type_name('std_msgs/msg/Bool') == 'std_msgs/msg/Bool'
-    with pytest.raises(BagError, match='not a ROS message type name'):
-        normalize_type_name('JointState')
+def test_read_topics_takes_the_directory_or_the_mcap_file_and_filters(written):
+    path, sent = written
+    (storage,) = path.glob('*.mcap')
+    for source in (path, str(path), storage):
+        got = [(t, m.data.tolist()) for _, t, m in read_topics(source, ['/cmd'])]
+        assert got == sent, source
+    everything = [(topic, t) for topic, t, _ in read_topics(path)]
+    assert [t for _, t in everything] == sorted(t for _, t in everything)
+    assert ('/flag', 1_025) in everything and len(everything) == 6
+    assert list(read_topics(path, ['/not_recorded'])) == []
 
 
-def test_definition_lists_each_dependency_once_after_the_type():
-    text = message_definition('diagnostic_msgs/msg/DiagnosticArray')
-    blocks = text.split('=' * 80 + '\n')
-    names = [b.split('\n', 1)[0] for b in blocks[1:]]
-    assert names == ['MSG: std_msgs/msg/Header', 'MSG: builtin_interfaces/msg/Time',
-                     'MSG: diagnostic_msgs/msg/DiagnosticStatus',
-                     'MSG: diagnostic_msgs/msg/KeyValue']
-    assert 'DiagnosticStatus[] status' in blocks[0]
-    # The constants of DiagnosticStatus are not taken for field types.
-    assert 'byte OK=0' in text
-
-
-def test_type_hash_agrees_with_rosbags_own_rihs01_of_our_definition():
-    from rosbags.typesys import get_types_from_msg, get_typestore, Stores
-    for name in ('sensor_msgs/msg/JointState', 'nav_msgs/msg/Odometry',
-                 'trajectory_msgs/msg/JointTrajectory'):
-        store = get_typestore(Stores.EMPTY)
-        store.register(get_types_from_msg(message_definition(name), name))
-        assert type_hash(name).startswith('RIHS01_')
-        assert store.hash_rihs01(name) == type_hash(name)
-
-
-def test_writer_refuses_bad_input(tmp_path):
-    with pytest.raises(BagError, match='must end in .mcap'):
-        BagWriter(tmp_path / 'x.bag')
-    with pytest.raises(BagError, match='compression must be one of'):
-        BagWriter(tmp_path / 'x.mcap', compression='gzip')
-    with BagWriter(tmp_path / 'x.mcap') as bag:
-        with pytest.raises(BagError, match='absolute ROS name'):
-            bag.add_topic('chatter', 'std_msgs/msg/String')
-        bag.add_topic('/chatter', 'std_msgs/msg/String')
-        with pytest.raises(BagError, match='registered as std_msgs/msg/String'):
-            bag.add_topic('/chatter', 'std_msgs/msg/Bool')
-        with pytest.raises(BagError, match="no .msg definition of 'std_msgs/msg/Nope'"):
-            bag.add_topic('/nope', 'std_msgs/msg/Nope')
-        with pytest.raises(BagError, match="'/other' is not registered"):
-            bag.write('/other', b'\x00\x01\x00\x00', 1)
-        with pytest.raises(BagError, match='log_time_ns must be an integer >= 0'):
-            bag.write_message('/chatter', {'data': 'x'}, -1)
-        bag.add_topic('/array', 'std_msgs/msg/Float64MultiArray')
-        with pytest.raises(BagError, match='cannot encode the message as std_msgs/msg/Float64'):
-            bag.write_message('/array', {'data': 'abc'}, 1)
-    with pytest.raises(BagError, match='is closed'):
-        bag.add_topic('/late', 'std_msgs/msg/String')
-    with pytest.raises(BagError, match='TopicQos.reliability'):
-        TopicQos(reliability='sometimes')
-
-
-def test_ros_free_messages_round_trip_through_both_readers(tmp_path):
-    path = tmp_path / 'free.mcap'
-    sent = [(10 + k, [0.1 * k, -0.2 * k]) for k in range(5)]
-    with BagWriter(path) as bag:
-        bag.add_topic('/cmd', 'std_msgs/msg/Float64MultiArray',
-                      TopicQos(reliability='best_effort', depth=3))
-        for t, data in sent:
-            bag.write_message('/cmd', {'layout': {'dim': [], 'data_offset': 0},
-                                       'data': data}, t)
-    summary = bag.close()
-    assert summary.counts == {'/cmd': 5} and (summary.start_ns, summary.end_ns) == (10, 14)
-    by_mcap = [(t, list(m.data)) for _, t, m in read_topics(path)]
-    by_rosbags = [(t, m.data.tolist()) for _, t, m in _rosbags_messages(path)]
-    assert by_mcap == sent == by_rosbags
-
-
-def test_rosbag2_conventions_in_the_file(tmp_path):
-    from mcap.reader import make_reader
-    path = tmp_path / 'conv.mcap'
-    with BagWriter(path) as bag:
-        bag.add_topic('/flag', 'std_msgs/msg/Bool', TopicQos(durability='transient_local'))
-        bag.write_message('/flag', {'data': True}, 5)
-    with open(path, 'rb') as stream:
-        reader = make_reader(stream)
-        assert reader.get_header().profile == 'ros2'
-        summary = reader.get_summary()
-        (schema,) = summary.schemas.values()
-        (channel,) = summary.channels.values()
-        assert (schema.name, schema.encoding) == ('std_msgs/msg/Bool', 'ros2msg')
-        assert channel.message_encoding == 'cdr'
-        qos = yaml.safe_load(channel.metadata['offered_qos_profiles'])
-        assert qos[0]['durability'] == 'transient_local' and qos[0]['depth'] == 10
-        assert channel.metadata['topic_type_hash'] == type_hash('std_msgs/msg/Bool')
-        (record,) = list(reader.iter_metadata())
-    assert record.name == 'rosbag2'
-    info = yaml.safe_load(record.metadata['serialized_metadata'])['rosbag2_bagfile_information']
-    assert info['storage_identifier'] == 'mcap' and info['message_count'] == 1
-    (topic,) = info['topics_with_message_count']
-    assert topic['topic_metadata']['name'] == '/flag' and topic['message_count'] == 1
-    from rosbags.highlevel import AnyReader
-    with AnyReader([path]) as reader:
-        (connection,) = reader.connections
-        assert connection.ext.offered_qos_profiles[0].durability.name == 'TRANSIENT_LOCAL'
+def test_bad_paths_are_refused_by_name(written, tmp_path):
+    path, _ = written
+    with pytest.raises(BagError, match='cannot create the bag .*run.*exists already'):
+        open_writer(path)
+    with pytest.raises(BagError, match='no bag at .*missing'):
+        list(read_topics(tmp_path / 'missing'))
+    (tmp_path / 'not_a_bag').mkdir()
+    with pytest.raises(BagError, match='cannot read the bag .*not_a_bag'):
+        list(read_topics(tmp_path / 'not_a_bag'))

@@ -48,12 +48,14 @@ def test_demo_in_process_writes_report_pictures_and_a_complete_bag(tmp_path):
     assert episode.theta[0] == pytest.approx(0.75, abs=0.01)
     assert episode.disturbance and 'lqr' in episode.controller
     for name in ('report.md', 'report.html', 'ATB_phase.png', 'ATB_series.png',
-                 'ATB_lqr_snapshots.png', 'bags/ATB_lqr.mcap'):
+                 'ATB_lqr_snapshots.png'):
         assert (out / name).is_file(), name
-    topics = {topic for topic, _, _ in read_topics(out / 'bags' / 'ATB_lqr.mcap')}
-    from mcap.reader import make_reader
-    with open(out / 'bags' / 'ATB_lqr.mcap', 'rb') as stream_:
-        channels = {c.topic for c in make_reader(stream_).get_summary().channels.values()}
+    bag = out / 'bags' / 'ATB_lqr'
+    assert (bag / 'metadata.yaml').is_file() and len(list(bag.glob('*.mcap'))) == 1
+    topics = {topic for topic, _, _ in read_topics(bag)}
+    from rosbags.highlevel import AnyReader
+    with AnyReader([bag]) as reader:
+        channels = {c.topic for c in reader.connections}
     assert {t for t, _ in GRAPH_TOPICS} <= channels
     assert {'/disturbance_classifier/state', '/disturbance_classifier/disturbance',
             '/primitive_generator/active'} <= channels
@@ -74,7 +76,7 @@ def test_demo_pushes_the_standing_robot_while_it_runs(tmp_path):
     # The robot stood (CoM over the foot, at rest) and then got the impulse of 0.2 m/s.
     assert abs(episode.x[0]) < 2e-3 and abs(episode.theta[0]) < 0.01
     assert episode.x_dot[3] == pytest.approx(0.2, abs=0.03)
-    bag = out / 'bags' / 'STB_lqr.mcap'
+    bag = out / 'bags' / 'STB_lqr'
     impulses = list(read_topics(bag, ['/sim_bridge/impulse']))
     assert len(impulses) == 1 and impulses[0][2].twist.linear.x == pytest.approx(0.2)
     truth = [m for _, _, m in read_topics(bag, ['/sim_bridge/ground_truth'])]

@@ -37,7 +37,7 @@ ROS_IMPORTS = {
     'launch': 'launch', 'launch_ros': 'launch_ros',
     'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
     'pybullet': 'python3-pybullet-pip', 'matplotlib': 'python3-matplotlib',
-    'mcap': 'mcap-ros2-support', 'mcap_ros2': 'mcap-ros2-support',
+    'rosbags': 'python3-rosbags-pip',
 }
 
 if not PREFIX.is_dir():

@@ -55,12 +55,12 @@ def test_summary_table_lines_up():
 def test_markdown_and_html(tmp_path):
     episodes = [episode('lqr', 0.2, 3.0), episode('primitive_lqr', 0.2, 1.5)]
     png = phase_portrait(episodes, tmp_path / 'STB_phase.png')
-    episodes[0].files['bag'] = 'bags/STB_lqr.mcap'
+    episodes[0].files['bag'] = 'bags/STB_lqr'
     md_path, html_path = write_report(tmp_path, episodes, {'STB': [('phase', png.name)]},
                                       ['preamble text'])
     md = md_path.read_text()
     assert '![phase](STB_phase.png)' in md and 'preamble text' in md
-    assert '`bags/STB_lqr.mcap`' in md
+    assert '`bags/STB_lqr`' in md
     # Table: a header row, the separator and one row per episode, all with equal columns.
     table = [line for line in md.splitlines() if line.startswith('|')]
     assert len(table) == 2 + len(episodes)
@@ -70,7 +70,7 @@ def test_markdown_and_html(tmp_path):
     sources = re.findall(r'<img [^>]*src="([^"]+)"', page)
     assert len(sources) == 1 and sources[0].startswith('data:image/png;base64,')
     assert base64.b64decode(sources[0].split(',', 1)[1]) == png.read_bytes()
-    assert '<code>bags/STB_lqr.mcap</code>' in page
+    assert '<code>bags/STB_lqr</code>' in page
     rec = measure(episodes[1]).recovery_time
     assert f'{rec:.3f}' in page and f'{rec:.3f}' in md
 

@@ -5,8 +5,8 @@ For each of the paper's section 5 scenarios (STB push, ATB trunk pitch, UTB push
 each controller (closed-loop reflex, the paper's open-loop primitive + LQR,
 the tuned LQR alone, and the Pratt single bang on the STB push; the table is
 :mod:`hip_reflex.eval.scenarios`), it runs ``sim_bridge`` in lockstep and
-``reflex_node`` as processes (:mod:`hip_reflex.eval.demo_graph`), records one MCAP
-bag per episode, and writes into the output directory (default ``demo_out``):
+``reflex_node`` as processes (:mod:`hip_reflex.eval.demo_graph`), records one rosbag2
+bag directory per episode, and writes into the output directory (default ``demo_out``):
 
 - ``report.md`` and ``report.html`` (self-contained, images inlined);
 - ``<scenario>_phase.png`` and ``<scenario>_series.png`` (all controllers
@@ -14,7 +14,9 @@ bag per episode, and writes into the output directory (default ``demo_out``):
 - ``<scenario>_<controller>_snapshots.png``: the recorded ground truth
   replayed into a ROS-free ``BipedPlant`` (reset to the recorded CoM offset
   and trunk pitch at each frame time) and rendered, like Figs. 7, 9, 11;
-- ``bags/<scenario>_<controller>.mcap``; ``logs/`` with the processes' output.
+- ``bags/<scenario>_<controller>/``: the episode's bag (``metadata.yaml`` and
+  the ``.mcap``, as ``ros2 bag record -s mcap`` writes it; ``ros2 bag info``,
+  ``ros2 bag play`` and Foxglove open it); ``logs/`` with the processes' output.
 
 It prints one progress line per episode and ends with the summary table
 and where the report is.  ``--gui`` opens the PyBullet GUI of the bridge
@@ -160,7 +162,7 @@ def run_demo(scenarios: Optional[Sequence[str]] = None,
     try:
         for i, run in enumerate(runs, 1):
             name = f'{run.scenario.key}_{run.controller.key}'
-            episode = runner.run(run.scenario, run.controller, out / 'bags' / f'{name}.mcap',
+            episode = runner.run(run.scenario, run.controller, out / 'bags' / name,
                                  omega)
             if 'bag' in episode.files:
                 episode.files['bag'] = os.path.relpath(episode.files['bag'], out)

@@ -1,5 +1,5 @@
 """
-Run one demo episode through the ROS graph and record it into an MCAP bag.
+Run one demo episode through the ROS graph and record it into a rosbag2 bag directory.
 
 The graph is what a user runs: the ``sim_bridge`` executable in lockstep
 (it steps once the reflex's command for the last tick arrived) and the
@@ -32,10 +32,10 @@ bridge and reflex nodes in this process on the driver's executor instead
 import math
 from pathlib import Path
 import re
+import shutil
 import time
 from typing import List, Optional
 
-from hip_reflex.eval.bag import BagWriter
 from hip_reflex.eval.bag_recorder import BagRecorder
 from hip_reflex.eval.episode import Episode, PlanInfo
 from hip_reflex.eval.graph_setup import (FALL_HEIGHT, FALL_PITCH, GRAPH_TOPICS, GraphError,
@@ -45,6 +45,14 @@ from hip_reflex.eval.installed import command, config_path
 from hip_reflex.eval.launch_args import params_yaml, ros_args
 from hip_reflex.eval.processes import Processes
 from hip_reflex.eval.scenarios import Controller, Scenario, Variant
+
+
+def _remove(bag_path: Path) -> None:
+    """Remove an earlier bag directory (or an older single-file bag) at ``bag_path``."""
+    if bag_path.is_dir():
+        shutil.rmtree(bag_path)
+    elif bag_path.exists():
+        bag_path.unlink()
 
 
 def reflex_params_file() -> Optional[Path]:
@@ -249,8 +257,7 @@ class GraphEpisodeRunner:
                 except VariantNotApplicable as exc:
                     reasons.append(str(exc))
             self._unavailable[controller.key] = reasons  # the same node for every scenario
-        if bag_path.exists():
-            bag_path.unlink()
+        _remove(bag_path)
         episode = Episode(scenario.key, controller.key, scenario.push, omega)
         episode.note = 'skipped: this reflex_node does not offer it (' + '; '.join(reasons) + ')'
         return episode
@@ -259,14 +266,12 @@ class GraphEpisodeRunner:
         opts = self.options
         started = time.monotonic()
         procs, inprocess = Processes(), []
-        if bag_path.exists():
-            bag_path.unlink()
-        writer = BagWriter(bag_path)
+        _remove(bag_path)
         recorder = None
         reset_stamp = math.nan
         try:
             self._start(variant, procs, inprocess)
-            recorder = BagRecorder(self.node, writer)
+            recorder = BagRecorder(self.node, bag_path)
             latest = {'truth': -math.inf, 'commands': 0, 'pitch': 0.0, 'z': 1.0}
             from nav_msgs.msg import Odometry
             from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -335,8 +340,6 @@ class GraphEpisodeRunner:
         finally:
             if recorder is not None:
                 recorder.close()
-            else:
-                writer.close()
             procs.stop()
             for node in inprocess:
                 self.executor.remove_node(node)

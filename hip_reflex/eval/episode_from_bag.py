@@ -1,7 +1,8 @@
 """
 Build an :class:`~hip_reflex.eval.episode.Episode` from a recorded demo bag (ROS-free).
 
-Reads, with ``mcap_ros2``'s decoder (:func:`hip_reflex.eval.bag.read_topics`):
+Reads, with rosbags (:func:`hip_reflex.eval.bag.read_topics`; a bag directory
+or one ``.mcap`` file):
 
 - ``/sim_bridge/ground_truth`` (nav_msgs/Odometry): CoM position and velocity
   in world, trunk pitch (rotation about +y) and rate;
@@ -51,7 +52,7 @@ def episode_from_bag(path, scenario, controller: str, push_stamp: float, omega: 
     Parameters
     ----------
     path : str or Path
-        The episode's MCAP bag.
+        The episode's bag directory (or its ``.mcap`` file).
     scenario : hip_reflex.eval.scenarios.Scenario
         Its scenario (key and push).
     controller : str

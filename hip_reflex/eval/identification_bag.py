@@ -1,20 +1,22 @@
 """
-MCAP front end of the LIPFM identification, ROS-free.
+Bag front end of the LIPFM identification, ROS-free.
 
 A user records their robot standing under the LQR with an excitation (joint
-states, IMU, effort commands: the package's topics, docs/interfaces.md) into an
-MCAP bag (:class:`hip_reflex.eval.bag.BagWriter`, or ``ros2 bag record -s mcap``);
+states, IMU, effort commands: the package's topics, docs/interfaces.md) into a
+bag (``ros2 bag record``, or :class:`hip_reflex.eval.bag_recorder.BagRecorder`);
 :func:`arrays_from_bag` replays the joint and IMU samples through the
 package's :class:`hip_reflex.estimation.estimator.Estimator` in stamp order and pairs
 each estimate with the hip torque last commanded (``tau = -(u_left_hip +
 u_right_hip)``, docs/conventions.md), resampled on a uniform grid;
 :func:`identify_bag` fits them with :func:`hip_reflex.estimation.identification.identify_lipfm`.
 
-Reading needs ``mcap`` and ``mcap-ros2-support`` (:func:`hip_reflex.eval.bag.read_topics`).
+The bag is read with rosbags (:func:`hip_reflex.eval.bag.read_topics`): a
+bag directory or a single ``.mcap`` file.
 """
 
 from hip_reflex.estimation.estimator import Estimator, ImuSample, JointSample
 from hip_reflex.estimation.identification import IdentificationError, identify_lipfm
+from hip_reflex.eval.bag import read_topics
 from hip_reflex.model.robot_model import RobotModel
 import numpy as np
 
@@ -33,7 +35,7 @@ def arrays_from_bag(path, model=None, *, joint_topic='/joint_states', imu_topic=
     Parameters
     ----------
     path : str or Path
-        The MCAP file.
+        The bag directory (as ``ros2 bag record`` writes it) or one ``.mcap`` file.
     model : RobotModel, optional
         The robot (joint names, links); default ``RobotModel()``.
     joint_topic, imu_topic, command_topic : str
@@ -54,7 +56,6 @@ def arrays_from_bag(path, model=None, *, joint_topic='/joint_states', imu_topic=
         If a topic is missing or too few samples are estimated.
 
     """
-    from hip_reflex.eval.bag import read_topics
     model = RobotModel() if model is None else model
     joints = tuple(model.joint_names if joints is None else joints)
     hips = [i for i, name in enumerate(joints) if 'hip' in name]
