@@ -52,6 +52,7 @@ def render():
     from hip_reflex.nodes.classifier_node import CLASSIFIER_SPECS
     from hip_reflex.nodes.generator_node import GENERATOR_SPECS
     from hip_reflex.nodes.lqr_node import LQR_SPECS
+    from hip_reflex.nodes.markers import MARKER_SPECS
     from hip_reflex.nodes.reflex_node import AUTOSTART
     from hip_reflex.nodes.shared import SHARED_SPECS
     from sim_bridge.bridge_config import BRIDGE_PARAMETERS, sim_parameter_specs
@@ -59,7 +60,8 @@ def render():
     lines = [BEGIN, '',
              '### Shared by every reflex node (`/**` in `config/reflex.yaml`)', '']
     lines += table(SHARED_SPECS)
-    lines += ['', '### `reflex_node` (its own; the lifecycle)', ''] + table([AUTOSTART])
+    lines += ['', '### `reflex_node` (its own: the lifecycle, the markers)', '']
+    lines += table((AUTOSTART,) + MARKER_SPECS)
     for title, specs in (('disturbance_classifier', CLASSIFIER_SPECS),
                          ('primitive_generator', GENERATOR_SPECS),
                          ('lqr_fallback', LQR_SPECS)):

@@ -61,6 +61,17 @@ def test_demo_in_process_writes_report_pictures_and_a_complete_bag(tmp_path):
             '/primitive_generator/active'} <= channels
     assert {'/joint_states', '/sim_bridge/ground_truth', '/effort_controller/commands'} <= \
         topics
+    # Something to watch in the bag: the URDF (latched) and the reflex's markers, the
+    # push arrow among them once the push was detected.
+    (description,) = [m for _, _, m in read_topics(bag, ['/robot_description'])]
+    assert description.data.startswith('<?xml') and '<robot' in description.data
+    from hip_reflex.control.scene import SHAPE_NAMES
+    markers = [{mk.ns: mk for mk in m.markers} for _, _, m in read_topics(bag, ['/markers'])]
+    assert len(markers) >= 20  # 20 Hz of sim time, >= 3 s standing before the push
+    assert all(set(m) == set(SHAPE_NAMES) for m in markers)
+    assert any(m['push'].action == 0 and m['push'].type == 0 for m in markers)  # ADD ARROW
+    assert any(m['primitive'].text.startswith('case ') for m in markers) or \
+        episode.controller == 'lqr'
     md = (out / 'report.md').read_text()
     assert '| ATB | lqr |' in md and 'pitch = 0.75 rad' in md
     assert not math.isnan(episode.wall_time)

@@ -31,6 +31,7 @@ ROS_IMPORTS = {
     'rclpy': 'rclpy', 'ament_index_python': 'ament_index_python',
     'std_msgs': 'std_msgs', 'sensor_msgs': 'sensor_msgs',
     'geometry_msgs': 'geometry_msgs', 'nav_msgs': 'nav_msgs',
+    'visualization_msgs': 'visualization_msgs',
     'diagnostic_msgs': 'diagnostic_msgs', 'trajectory_msgs': 'trajectory_msgs',
     'std_srvs': 'std_srvs', 'rosgraph_msgs': 'rosgraph_msgs',
     'rcl_interfaces': 'rcl_interfaces', 'builtin_interfaces': 'builtin_interfaces',

@@ -23,6 +23,8 @@ GRAPH_TOPICS = (
     ('/sim_bridge/impulse', 'geometry_msgs/msg/TwistStamped'),
     ('/sim_bridge/ground_truth', 'nav_msgs/msg/Odometry'),
     ('/sim_bridge/foot', 'geometry_msgs/msg/PointStamped'),
+    ('/robot_description', 'std_msgs/msg/String'),
+    ('/markers', 'visualization_msgs/msg/MarkerArray'),
 )
 #: Namespaces of the reflex nodes' own outputs (recorded as discovered).
 REFLEX_PREFIXES = ('/reflex_node/', '/disturbance_classifier/', '/primitive_generator/',

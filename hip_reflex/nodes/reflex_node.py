@@ -11,6 +11,11 @@ this fixed order::
     lqr_fallback.step(tick)                         # commanded in tick k
     (then the non-critical outputs: ~/state)
 
+A timer of its own, not the tick, publishes what there is to watch on
+``markers`` (``visualization_msgs/MarkerArray``: links, CoM, capture point,
+push, primitive and phase; :mod:`hip_reflex.nodes.markers`) at
+``markers.rate_hz``.
+
 Every tick's torque has one source, the generator's Commander
 (``hip_reflex.control.commander.Commander``, the code the no-ROS runner and the sweeps
 tick): the generator publishes it while a primitive (or best effort) runs,
@@ -36,6 +41,7 @@ from hip_reflex.nodes.classifier_node import DisturbanceClassifier
 from hip_reflex.nodes.conversions import make_estimator
 from hip_reflex.nodes.generator_node import PrimitiveGenerator
 from hip_reflex.nodes.lqr_node import LqrFallback
+from hip_reflex.nodes.markers import MarkerPublisher
 from hip_reflex.nodes.params import ValidatedParameters
 from hip_reflex.nodes.sensor_input import SensorInput
 from hip_reflex.nodes.shared import shared_config_from, SHARED_SPECS
@@ -83,6 +89,9 @@ class ReflexNode(LifecycleNode):
             self, make_estimator(self.parameters.config),
             lambda: self.parameters.config.tick, self.diagnostics, self._on_tick,
             self._on_stale, self._on_resume)
+        self.markers = MarkerPublisher(
+            self, lambda: self.parameters.config, lambda: self.sensor_input.estimator.state,
+            self.generator.last_command, lambda: self.classifier.last_report)
         self.diagnostics.set_level(diag.OK, 'unconfigured: not commanding')
         if self.get_parameter(AUTOSTART.name).value:
             self.trigger_configure()
