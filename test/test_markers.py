@@ -205,6 +205,19 @@ def test_markers_follow_the_namespace_and_rate_zero_disables_them(ros):
         assert reflex.markers.rate_hz == 20.0 and reflex.markers.frame_id == 'world'
         assert off.markers._publisher is None and off.markers.publish() is None
         assert '/robot2/markers' not in dict(off.get_topic_names_and_types())
+        # A change applies at once, is validated, and leaves the reflex's state alone.
+        estimator, config = reflex.sensor_input.estimator, reflex.parameters.config
+        (result,) = reflex.set_parameters([Parameter('markers.rate_hz', value=-1.0)])
+        assert not result.successful and 'markers.rate_hz' in result.reason
+        assert reflex.markers.rate_hz == 20.0
+        assert reflex.set_parameters([Parameter('markers.rate_hz', value=0.0)])[0].successful
+        assert reflex.markers._timer is None and reflex.markers.publish() is None
+        assert reflex.set_parameters([Parameter('markers.rate_hz', value=50.0),
+                                      Parameter('markers.frame_id', value='odom')])[0].successful
+        assert reflex.markers._timer.timer_period_ns == 20_000_000
+        assert reflex.markers.frame_id == 'odom'
+        assert reflex.sensor_input.estimator is estimator
+        assert reflex.parameters.config is config
     finally:
         for node in reflex.nodes() + off.nodes():
             node.destroy_node()

@@ -1,8 +1,8 @@
 """
 The ``markers`` topic: :mod:`hip_reflex.control.scene` as a ``visualization_msgs/MarkerArray``.
 
-A timer of its own at ``markers.rate_hz`` (default 20 Hz; 0: no timer, no
-publisher), never the control tick: each timer callback reads the latest
+A timer of its own at ``markers.rate_hz`` (default 20 Hz; 0: no timer; a
+change applies at once), never the control tick: each timer callback reads the latest
 estimate, the Commander's last command and the classifier's last push, and
 publishes one marker per shape (namespace = the shape's name, id 0; a shape
 missing this time, e.g. the push arrow, is sent as ``DELETE``), only while
@@ -13,24 +13,25 @@ is the estimate's (sensor time).  The topic name is relative
 (``markers``), so it follows the node's namespace.
 """
 
+from dataclasses import dataclass
 from typing import Callable, Optional
 
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point
 from hip_reflex.control.scene import scene, SHAPE_NAMES
 from hip_reflex.nodes.conversions import stamp_to_msg
+from hip_reflex.nodes.params import ValidatedParameters
 from hip_reflex.param_spec import ParamSpec
 from visualization_msgs.msg import Marker, MarkerArray
 
-#: The marker parameters of ``reflex_node`` (read-only: the timer is made at start-up).
+#: The marker parameters of ``reflex_node``.
 MARKER_SPECS = (
     ParamSpec('markers.rate_hz', 20.0, 'Rate of the `markers` MarkerArray (links, CoM, '
               'capture point, push, primitive); its own timer, not the control tick; '
-              '0: not published', 'Hz', 0.0, 100.0, read_only=True),
+              '0: not published', 'Hz', 0.0, 100.0),
     ParamSpec('markers.frame_id', 'world', 'header.frame_id of the markers: the stance '
               "foot's frame (origin on the ground below the foot centre); `world` is the "
-              "simulator's world frame, where its foot stands at the origin", '-',
-              read_only=True),
+              "simulator's world frame, where its foot stands at the origin", '-'),
 )
 #: The topic, relative to the node's namespace.
 TOPIC = 'markers'
@@ -86,6 +87,19 @@ def marker_array(shapes, frame_id: str, stamp: float) -> MarkerArray:
     return out
 
 
+@dataclass(frozen=True)
+class MarkerConfig:
+    """The markers' settings: ``rate_hz`` [Hz] (0: off) and the header ``frame_id``."""
+
+    rate_hz: float
+    frame_id: str
+
+
+def marker_config_from(values) -> MarkerConfig:
+    """Build the :class:`MarkerConfig` from the values of :data:`MARKER_SPECS`."""
+    return MarkerConfig(float(values['markers.rate_hz']), str(values['markers.frame_id']))
+
+
 class MarkerPublisher:
     """
     Publish the scene on ``markers`` from a timer of ``node``.
@@ -93,7 +107,8 @@ class MarkerPublisher:
     Parameters
     ----------
     node : rclpy.node.Node
-        Owns the publisher and the timer; declares :data:`MARKER_SPECS`.
+        Owns the publisher and the timer; declares :data:`MARKER_SPECS`
+        (validated like every reflex parameter; a change applies at once).
     config : callable
         Returns the current shared config (``model``, ``lipfm``).
     estimate, command, report : callable
@@ -104,24 +119,41 @@ class MarkerPublisher:
 
     def __init__(self, node, config: Callable, estimate: Callable, command: Callable,
                  report: Callable):
-        values = {}
-        for spec in MARKER_SPECS:
-            node.declare_parameter(spec.name, spec.default, spec.descriptor())
-            values[spec.name] = node.get_parameter(spec.name).value
-            spec.check(values[spec.name])
-        self.rate_hz = float(values['markers.rate_hz'])
-        self.frame_id = str(values['markers.frame_id'])
         self._node = node
         self._sources = (config, estimate, command, report)
         self.published = 0
         self._publisher = self._timer = None
-        if self.rate_hz > 0.0:
-            self._publisher = node.create_publisher(MarkerArray, TOPIC, 10)
-            self._timer = node.create_timer(1.0 / self.rate_hz, self.publish)
+        self.config = None
+        self.parameters = ValidatedParameters(node, MARKER_SPECS, marker_config_from,
+                                              self._on_config)
+        self._on_config(self.parameters.config)
+
+    @property
+    def rate_hz(self) -> float:
+        """Return the markers' rate [Hz] (0: off)."""
+        return self.config.rate_hz
+
+    @property
+    def frame_id(self) -> str:
+        """Return the markers' header ``frame_id``."""
+        return self.config.frame_id
+
+    def _on_config(self, config: MarkerConfig) -> None:
+        rate_changed = self.config is None or config.rate_hz != self.config.rate_hz
+        self.config = config
+        if not rate_changed:
+            return
+        if self._timer is not None:
+            self._node.destroy_timer(self._timer)
+            self._timer = None
+        if config.rate_hz > 0.0:
+            if self._publisher is None:
+                self._publisher = self._node.create_publisher(MarkerArray, TOPIC, 10)
+            self._timer = self._node.create_timer(1.0 / config.rate_hz, self.publish)
 
     def publish(self) -> Optional[MarkerArray]:
         """Publish the scene now (if anyone listens); return what was sent."""
-        if self._publisher is None or not self._publisher.get_subscription_count():
+        if self._timer is None or not self._publisher.get_subscription_count():
             return None
         config, estimate, command, report = (source() for source in self._sources)
         if estimate is not None:

@@ -169,6 +169,9 @@ class ValidatedParameters:
         return out
 
     def _on_set(self, parameters) -> SetParametersResult:
+        if not any(p.name in self._specs for p in parameters):
+            self._pending = None  # another group's parameters: this config is unchanged
+            return SetParametersResult(successful=True)
         try:
             candidate = self.values()
             for parameter in parameters:
