@@ -70,8 +70,7 @@ def test_demo_in_process_writes_report_pictures_and_a_complete_bag(tmp_path):
     assert len(markers) >= 20  # 20 Hz of sim time, >= 3 s standing before the push
     assert all(set(m) == set(SHAPE_NAMES) for m in markers)
     assert any(m['push'].action == 0 and m['push'].type == 0 for m in markers)  # ADD ARROW
-    assert any(m['primitive'].text.startswith('case ') for m in markers) or \
-        episode.controller == 'lqr'
+    assert {m['primitive'].text for m in markers} == {'LQR'}  # the LQR alone commands
     md = (out / 'report.md').read_text()
     assert '| ATB | lqr |' in md and 'pitch = 0.75 rad' in md
     assert not math.isnan(episode.wall_time)
