@@ -53,6 +53,7 @@ def render():
     from hip_reflex.nodes.generator_node import GENERATOR_SPECS
     from hip_reflex.nodes.lqr_node import LQR_SPECS
     from hip_reflex.nodes.managed import AUTOSTART
+    from hip_reflex.nodes.markers import MARKER_SPECS
     from hip_reflex.nodes.shared import SHARED_SPECS
     from sim_bridge.bridge_config import BRIDGE_PARAMETERS, sim_parameter_specs
     shared = {s.name for s in SHARED_SPECS}
@@ -63,6 +64,8 @@ def render():
     lines += table([AUTOSTART])
     lines += ['', 'Inside `reflex_node` the stages have no `autostart` (nor lifecycle '
               'services) of their own: `reflex_node` takes them through its transitions.']
+    lines += ['', '### `reflex_node` (its own: the markers)', '']
+    lines += table(MARKER_SPECS)
     for title, specs in (('disturbance_classifier', CLASSIFIER_SPECS),
                          ('primitive_generator', GENERATOR_SPECS),
                          ('lqr_fallback', LQR_SPECS)):

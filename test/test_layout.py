@@ -31,13 +31,14 @@ ROS_IMPORTS = {
     'rclpy': 'rclpy', 'ament_index_python': 'ament_index_python',
     'std_msgs': 'std_msgs', 'sensor_msgs': 'sensor_msgs',
     'geometry_msgs': 'geometry_msgs', 'nav_msgs': 'nav_msgs',
+    'visualization_msgs': 'visualization_msgs',
     'diagnostic_msgs': 'diagnostic_msgs', 'trajectory_msgs': 'trajectory_msgs',
     'std_srvs': 'std_srvs', 'rosgraph_msgs': 'rosgraph_msgs',
     'rcl_interfaces': 'rcl_interfaces', 'builtin_interfaces': 'builtin_interfaces',
     'launch': 'launch', 'launch_ros': 'launch_ros',
     'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
     'pybullet': 'python3-pybullet-pip', 'matplotlib': 'python3-matplotlib',
-    'mcap': 'mcap-ros2-support', 'mcap_ros2': 'mcap-ros2-support',
+    'rosbags': 'python3-rosbags-pip',
 }
 
 if not PREFIX.is_dir():
