@@ -8,6 +8,7 @@ identification reads the directory and the bare ``.mcap`` file alike.
 """
 
 import math
+from pathlib import Path
 
 from hip_reflex.control.control_defaults import tuned_gain
 from hip_reflex.estimation.estimator import Estimator, ImuSample, JointSample
@@ -115,6 +116,25 @@ def test_bag_round_trip_gives_the_in_memory_arrays_and_fit(tmp_path):
     assert from_bag.omega == pytest.approx(expected.omega, rel=1e-9)
     assert from_bag.inertia == pytest.approx(expected.inertia, rel=1e-9)
     assert from_bag.inertia == pytest.approx(1.6, rel=0.03)  # the simulated trunk
+
+
+def test_the_cli_prints_the_lipfm_factors_for_the_robot_of_the_params_file(tmp_path):
+    """scripts/identify_bag.py on a recorded directory: the lipfm.*_scale to put in the YAML."""
+    import subprocess
+    import sys
+    from hip_reflex.control.control_defaults import lipfm_scale
+    from hip_reflex.eval.identification_bag import identify_bag
+    path = tmp_path / 'excitation'
+    record(path)
+    script = Path(__file__).resolve().parents[1] / 'scripts' / 'identify_bag.py'
+    out = subprocess.run([sys.executable, str(script), str(path)], capture_output=True,
+                         text=True, timeout=300, check=True).stdout
+    printed = dict(line.split(': ') for line in out.splitlines() if line.startswith('lipfm.'))
+    model = RobotModel()  # config/reflex.yaml's robot
+    ident = identify_bag(path, model)
+    expected = lipfm_scale(ident.lipfm_params(model.hip_torque_limit), model)
+    names = ('lipfm.mass_scale', 'lipfm.com_height_scale', 'lipfm.inertia_scale')
+    assert [float(printed[n]) for n in names] == pytest.approx(expected, rel=1e-6)
 
 
 def test_bag_without_commands_is_rejected(tmp_path):
