@@ -6,7 +6,9 @@
     robot:
       trunk_mass: 20.0            # [kg] paper section 5
       trunk_pitch_inertia: 1.6    # [kg m^2] about the trunk CoM, pitch
-      trunk_size: [0.16, 0.3, 0.3]  # [m] collision box (x, y, z) at the trunk CoM
+      trunk_size: [0.16, 0.3, 0.3]  # [m] collision box (x, y, z) at the trunk frame (hip)
+      trunk_com_offset_x: 0.0     # [m] trunk CoM fore of the hip axis (a payload's shift)
+      trunk_com_offset_z: 0.0     # [m] trunk CoM above the hip axis
       thigh_length: 0.25          # [m]
       shank_length: 0.25          # [m] knee axis to foot sphere centre
       thigh_mass: 0.45            # [kg] per leg

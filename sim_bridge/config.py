@@ -26,6 +26,12 @@ def _check_positive(name: str, value: float) -> None:
         raise SimConfigError(f'{name} must be a finite number > 0, got {value!r}')
 
 
+def _check_finite(name: str, value: float) -> None:
+    if not isinstance(value, (int, float)) or isinstance(value, bool) \
+            or not math.isfinite(value):
+        raise SimConfigError(f'{name} must be a finite number, got {value!r}')
+
+
 def _check_nonnegative(name: str, value: float) -> None:
     if not isinstance(value, (int, float)) or isinstance(value, bool) \
             or not math.isfinite(value) or value < 0.0:
@@ -102,7 +108,11 @@ class SimConfig:
     trunk_pitch_inertia : float
         Trunk inertia about its CoM and the pitch axis [kg m^2] (1.6).
     trunk_size : tuple of float
-        Trunk collision box (x, y, z) [m], centred at the trunk CoM = hip.
+        Trunk collision box (x, y, z) [m], centred at the trunk frame = hip.
+    trunk_com_offset_x, trunk_com_offset_z : float
+        The trunk's CoM in the trunk frame, fore (+x) and up (+z) of the hip
+        axis [m] (0: at the hip): an unmodelled payload's shift, within the
+        trunk box (``|offset| <= size / 2``).
     thigh_length, shank_length : float
         [m] (0.25 each); the shank is measured from the knee to the foot
         sphere's centre.
@@ -140,6 +150,8 @@ class SimConfig:
     trunk_mass: float = 20.0  # [kg]
     trunk_pitch_inertia: float = 1.6  # [kg m^2]
     trunk_size: tuple = (0.16, 0.30, 0.30)  # [m]
+    trunk_com_offset_x: float = 0.0  # [m]
+    trunk_com_offset_z: float = 0.0  # [m]
     thigh_length: float = 0.25  # [m]
     shank_length: float = 0.25  # [m]
     thigh_mass: float = 0.45  # [kg]
@@ -178,6 +190,12 @@ class SimConfig:
         for value in size:
             _check_positive('trunk_size', value)
         object.__setattr__(self, 'trunk_size', tuple(float(v) for v in size))
+        for name, extent in (('trunk_com_offset_x', size[0]), ('trunk_com_offset_z', size[2])):
+            value = getattr(self, name)
+            _check_finite(name, value)
+            if abs(value) > 0.5 * extent:
+                raise SimConfigError(f'{name} must be within the trunk box, |{name}| <= '
+                                     f'{0.5 * extent!r} m, got {value!r}')
         names = tuple(self.joint_names)
         if len(names) != 4 or len(set(names)) != 4 \
                 or not all(isinstance(n, str) and n for n in names):

@@ -44,9 +44,9 @@ class TrunkPush:
 
     def apply(self, p, client: int, body: int, trunk_link: int, trunk_x: float,
               trunk_z: float) -> None:
-        """Apply the wrench for the coming step (trunk CoM at ``trunk_x``, ``trunk_z``)."""
+        """Apply the wrench for the coming step at the trunk frame (``trunk_x``, ``trunk_z``)."""
         if self._steps > 0:
-            trunk_pos = [trunk_x, 0.0, trunk_z]  # trunk CoM = trunk frame origin
+            trunk_pos = [trunk_x, 0.0, trunk_z]  # the trunk frame origin (hip axis)
             p.applyExternalForce(body, trunk_link, self._force.tolist(),
                                  trunk_pos, p.WORLD_FRAME, physicsClientId=client)
             p.applyExternalTorque(body, trunk_link, self._torque.tolist(),

@@ -2,8 +2,10 @@
 Planar kinematics of the simulated biped (docs/conventions.md).
 
 Generalised coordinates ``q = (x_t, z_t, theta, q_hip_l, q_knee_l, q_hip_r,
-q_knee_r)``: trunk CoM (= hip) position in world x-z [m], trunk pitch [rad],
-joint angles [rad]. A link of length ``l`` at absolute angle ``phi`` (from world
+q_knee_r)``: trunk frame (= hip axis) position in world x-z [m], trunk pitch
+[rad], joint angles [rad]. The trunk CoM is ``(trunk_com_offset_x,
+trunk_com_offset_z)`` in the trunk frame, ``R_y(theta)`` of it in the world:
+``(cx cos theta + cz sin theta, -cx sin theta + cz cos theta)``. A link of length ``l`` at absolute angle ``phi`` (from world
 -z, about +y) spans ``(-l sin phi, -l cos phi)``, with
 ``phi_thigh = theta + q_hip`` and ``phi_shank = theta + q_hip + q_knee``.
 
@@ -71,9 +73,16 @@ def foot_jacobian(cfg: SimConfig, q: np.ndarray, leg: int) -> np.ndarray:
     return _point_jacobian(cfg, q, leg, cfg.thigh_length, cfg.shank_length)
 
 
+def trunk_com(cfg: SimConfig, q: np.ndarray) -> np.ndarray:
+    """World (x, z) of the trunk CoM [m]: the hip plus the rotated CoM offset."""
+    c, s = np.cos(q[2]), np.sin(q[2])
+    cx, cz = cfg.trunk_com_offset_x, cfg.trunk_com_offset_z
+    return np.array([q[0] + cx * c + cz * s, q[1] - cx * s + cz * c])
+
+
 def com_position(cfg: SimConfig, q: np.ndarray) -> np.ndarray:
-    """Whole-robot CoM (x, z) [m]: trunk at the hip plus both legs' links."""
-    total = cfg.trunk_mass * np.array([q[0], q[1]])
+    """Whole-robot CoM (x, z) [m]: the trunk CoM plus both legs' links."""
+    total = cfg.trunk_mass * trunk_com(cfg, q)
     for leg in (0, 1):
         pts = leg_points(cfg, q, leg)
         total = total + cfg.thigh_mass * pts['thigh_com'] + cfg.shank_mass * pts['shank_com']
@@ -84,6 +93,9 @@ def com_jacobian(cfg: SimConfig, q: np.ndarray) -> np.ndarray:
     """d(whole-robot CoM)/dq, shape (2, 7)."""
     jac = np.zeros((2, N_Q))
     jac[0, 0] = jac[1, 1] = cfg.trunk_mass
+    c, s = np.cos(q[2]), np.sin(q[2])
+    cx, cz = cfg.trunk_com_offset_x, cfg.trunk_com_offset_z
+    jac[:, 2] = cfg.trunk_mass * np.array([-cx * s + cz * c, -cx * c - cz * s])
     for leg in (0, 1):
         jac += cfg.thigh_mass * _point_jacobian(
             cfg, q, leg, cfg.thigh_com_fraction * cfg.thigh_length, 0.0)

@@ -9,7 +9,8 @@ Kinematic tree (fixed world base)::
     trunk --right_hip (y)--> right_thigh --right_knee (y)--> right_shank (+ foot sphere)
 
 The two slider links are near-massless (1 g); they enforce the planar motion
-(x, z, pitch). The trunk frame is at the trunk CoM = hip axis; the joint zero
+(x, z, pitch). The trunk frame is at the hip axis, the trunk CoM at
+``(trunk_com_offset_x, trunk_com_offset_z)`` in it (0 by default); the joint zero
 positions follow docs/conventions.md (thigh along the trunk's -z, straight
 knee). Inertias are written explicitly; load with
 ``flags=p.URDF_USE_INERTIA_FROM_FILE`` or PyBullet recomputes them from the
@@ -23,8 +24,9 @@ SLIDER_INERTIA = 1e-6  # [kg m^2]
 PLANAR_JOINTS = ('slider_x', 'slider_z', 'trunk_pitch')
 
 
-def _inertial(mass: float, ixx: float, iyy: float, izz: float, z: float = 0.0) -> str:
-    return (f'<inertial><origin xyz="0 0 {z:.9g}" rpy="0 0 0"/><mass value="{mass:.9g}"/>'
+def _inertial(mass: float, ixx: float, iyy: float, izz: float, z: float = 0.0,
+              x: float = 0.0) -> str:
+    return (f'<inertial><origin xyz="{x:.9g} 0 {z:.9g}" rpy="0 0 0"/><mass value="{mass:.9g}"/>'
             f'<inertia ixx="{ixx:.9g}" ixy="0" ixz="0" iyy="{iyy:.9g}" iyz="0" '
             f'izz="{izz:.9g}"/></inertial>')
 
@@ -61,7 +63,8 @@ def build_urdf(cfg: SimConfig) -> str:
     # (triangle inequality) since those axes are constrained.
     trunk = (
         '<link name="trunk">'
-        + _inertial(cfg.trunk_mass, j, j, 0.5 * j)
+        + _inertial(cfg.trunk_mass, j, j, 0.5 * j, z=cfg.trunk_com_offset_z,
+                    x=cfg.trunk_com_offset_x)
         + f'<visual><geometry><box size="{sx:.9g} {sy:.9g} {sz:.9g}"/></geometry>'
         '<material name="trunk_blue"><color rgba="0.25 0.45 0.8 1"/></material></visual>'
         f'<collision><geometry><box size="{sx:.9g} {sy:.9g} {sz:.9g}"/></geometry></collision>'

@@ -45,6 +45,9 @@ def test_dict_round_trip_and_dotted_keys():
     ({'robot': {'joint_names': ['a', 'a', 'b', 'c']}}, 'joint_names'),
     ({'robot': {'thigh_com_fraction': 1.5}}, 'thigh_com_fraction'),
     ({'robot': {'time_step': float('nan')}}, 'time_step'),
+    ({'robot': {'trunk_com_offset_x': 0.09}}, 'trunk_com_offset_x'),
+    ({'robot': {'trunk_com_offset_z': -0.2}}, 'trunk_com_offset_z'),
+    ({'robot': {'trunk_com_offset_z': float('inf')}}, 'trunk_com_offset_z'),
 ])
 def test_bad_values_are_rejected_by_name(data, word):
     with pytest.raises(SimConfigError, match=word):

@@ -47,6 +47,10 @@ def test_posture_meets_its_constraints(x, theta, foot_x):
        hip=st.floats(-0.3, 0.3), knee=st.floats(-0.3, 0.3))
 def test_jacobians_match_finite_differences(x, theta, hip, knee):
     q = kinematics.solve_posture(CFG, x=x, theta=theta)
+    loaded = CFG.with_changes(trunk_com_offset_x=0.03, trunk_com_offset_z=0.05)
+    np.testing.assert_allclose(
+        kinematics.com_jacobian(loaded, q),
+        numeric_jacobian(lambda v: kinematics.com_position(loaded, v), q), atol=1e-8)
     q = q + np.array([0.0, 0.0, 0.0, hip, knee, -hip, 0.5 * knee])
     jc = kinematics.com_jacobian(CFG, q)
     np.testing.assert_allclose(jc, numeric_jacobian(lambda v: kinematics.com_position(CFG, v), q),

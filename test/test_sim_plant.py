@@ -340,3 +340,39 @@ def test_runaway_reason_names_what_ran_away():
     assert runaway_reason(truth(position=(0.0, 0.0, 42.0))) == 'CoM height 42 m > 2 m'
     assert runaway_reason(truth(rate=math.nan)).startswith('non-finite state')
     assert runaway_reason(truth(position=(math.inf, 0.0, 0.4))).startswith('non-finite')
+
+
+@pytest.mark.parametrize('offset_x, offset_z', [(0.03, 0.0), (-0.03, 0.05), (0.0, 0.05)])
+def test_trunk_com_offset_moves_the_whole_body_com(plant, offset_x, offset_z):
+    """A payload offset moves PyBullet's CoM by m_t / m R_y(theta) (cx, cz) at the same joints."""
+    cfg = plant.config.with_changes(trunk_com_offset_x=offset_x, trunk_com_offset_z=offset_z)
+    theta = 0.2
+    nominal = plant.reset(theta=theta)
+    base = [st[0] for st in plant._p.getJointStates(plant.body_id, plant._planar
+                                                    + plant._actuated,
+                                                    physicsClientId=plant.client_id)]
+    with BipedPlant(cfg) as loaded:
+        loaded.reset()
+        loaded._set_state(np.array(base), np.zeros(7))
+        obs = loaded._sensors.read(0.0)
+    shift = cfg.trunk_mass / cfg.total_mass * np.array(
+        [offset_x * math.cos(theta) + offset_z * math.sin(theta),
+         -offset_x * math.sin(theta) + offset_z * math.cos(theta)])
+    com, com0 = obs.truth.com_position_world, nominal.truth.com_position_world
+    np.testing.assert_allclose([com[0] - com0[0], com[2] - com0[2]], shift, atol=1e-9)
+    assert np.linalg.norm(shift) > 0.005  # the offset moves it by millimetres
+    np.testing.assert_allclose([com[0], com[2]], kinematics.com_position(cfg, np.array(base)),
+                               atol=1e-9)
+
+
+def test_reset_with_a_trunk_com_offset_stands_over_the_feet():
+    """The reset posture puts the true CoM (payload included) over the feet at z0."""
+    cfg = SimConfig(trunk_com_offset_x=0.03, trunk_com_offset_z=0.05)
+    with BipedPlant(cfg) as loaded:
+        obs = loaded.reset(x=0.004)
+        com, foot = obs.truth.com_position_world, obs.truth.foot_position_world
+        assert com[0] - foot[0] == pytest.approx(0.004, abs=1e-6)
+        assert com[2] == pytest.approx(cfg.com_height, abs=1e-4)
+        info = loaded._p.getDynamicsInfo(loaded.body_id, loaded._trunk_link,
+                                         physicsClientId=loaded.client_id)
+        np.testing.assert_allclose(info[3], (0.03, 0.0, 0.05), atol=1e-12)
