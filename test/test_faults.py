@@ -1,5 +1,5 @@
 """
-Tests of hip_reflex.eval.faults: the fault injector of the robustness Monte Carlo.
+Tests of hip_reflex.eval.faults and faulty_plant: the fault injector of the robustness Monte Carlo.
 
 Closed-form checks: the CoM height error puts the true CoM at ``z0 c`` where
 the nominal estimator reads ``z0``; the pitch rotation adds exactly its angle
@@ -14,9 +14,9 @@ import math
 
 from hip_reflex.estimation.estimator import Estimator, ImuSample, JointSample
 from hip_reflex.eval.evaluation import controller_config, Push, run_episode
-from hip_reflex.eval.faults import _pitch_rotate
 from hip_reflex.eval.faults import (draw_faults, FaultConfig, FaultConfigError, FaultDraw,
-                                    FaultyPlant, FaultySensors, NO_FAULTS, simulated_config)
+                                    NO_FAULTS, PAYLOAD_FAULTS, simulated_config)
+from hip_reflex.eval.faulty_plant import _pitch_rotate, FaultyPlant, FaultySensors
 from hip_reflex.model.robot_model import RobotModel
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -93,10 +93,32 @@ def test_draws_are_seeded_and_within_their_ranges():
     assert max(d.mass_scale for d in draws) > 1.18 and min(d.mass_scale for d in draws) < 0.82
 
 
+def test_payload_draws_are_seeded_within_their_ranges_and_reach_the_robot():
+    draws = [draw_faults(PAYLOAD_FAULTS, np.random.default_rng(seed)) for seed in range(300)]
+    assert draw_faults(PAYLOAD_FAULTS, np.random.default_rng(9)) == draws[9]
+    for name, lo, hi in (('trunk_mass_scale', 0.8, 1.3), ('trunk_com_x', -0.03, 0.03),
+                         ('trunk_com_z', 0.0, 0.05)):
+        values = [getattr(d, name) for d in draws]
+        assert lo <= min(values) < lo + 0.02 * (hi - lo)
+        assert hi - 0.02 * (hi - lo) < max(values) <= hi
+    # Without a payload the draw is the one of before (the payload is drawn last).
+    plain = draw_faults(FaultConfig(), np.random.default_rng(9))
+    assert replace(draws[9], trunk_mass_scale=1.0, trunk_com_x=0.0, trunk_com_z=0.0) == plain
+    assert (plain.trunk_mass_scale, plain.trunk_com_x, plain.trunk_com_z) == (1.0, 0.0, 0.0)
+    draw = replace(draws[9], mass_scale=1.1)
+    sim = simulated_config(draw)
+    assert sim.trunk_mass == pytest.approx(20.0 * 1.1 * draw.trunk_mass_scale)
+    assert sim.thigh_mass == pytest.approx(0.45 * 1.1)
+    assert (sim.trunk_com_offset_x, sim.trunk_com_offset_z) == (draw.trunk_com_x,
+                                                                 draw.trunk_com_z)
+
+
 @pytest.mark.parametrize('field, value, text', [
     ('drop_probability', 1.5, 'drop_probability'), ('gyro_noise', -1.0, 'gyro_noise'),
     ('mass_error', math.nan, 'mass_error'), ('delay_ticks', (3, 1), 'delay_ticks'),
-    ('stiffness_error', 0.9, 'stiffness_error')])
+    ('stiffness_error', 0.9, 'stiffness_error'), ('payload_mass', (0.3, -0.2), 'payload_mass'),
+    ('payload_mass', (math.nan, 0.1), 'payload_mass'), ('payload_com_x', 0.1, 'payload_com_x'),
+    ('payload_com_z', 0.05, 'payload_com_z'), ('payload_com_z', (0.0, 0.3), 'payload_com_z')])
 def test_fault_config_refuses_bad_values_naming_them(field, value, text):
     with pytest.raises(FaultConfigError, match=text):
         FaultConfig(**{field: value})

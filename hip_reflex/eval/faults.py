@@ -1,7 +1,9 @@
 """
-Fault injection for the robustness Monte Carlo (docs/robustness.md), ROS-free.
+The faults of the robustness Monte Carlo (docs/robustness.md) and their draw, ROS-free.
 
-Two kinds of faults, both drawn from a seeded :class:`numpy.random.Generator`:
+Two kinds of faults, both drawn from a seeded :class:`numpy.random.Generator`
+(:func:`draw_faults`; the faulty robot that plays them is
+:mod:`hip_reflex.eval.faulty_plant`):
 
 * **Sensor faults** (:class:`FaultySensors`): IMU noise and bias (pitch of
   the orientation quaternion and the gyro), joint encoder noise (position and
@@ -11,9 +13,12 @@ Two kinds of faults, both drawn from a seeded :class:`numpy.random.Generator`:
   robot's mass, trunk inertia and CoM height off by up to +-20 %, and the SEA
   spring stiffness off by up to +-30 %, applied with
   :meth:`sim_bridge.config.SimConfig.with_changes` while the controller keeps
-  its nominal model.
+  its nominal model; and an unmodelled **payload** (off unless set, e.g.
+  :data:`PAYLOAD_FAULTS`): the trunk mass -20 % to +30 % and the trunk CoM up
+  to 3 cm fore or aft and 5 cm up of the hip (``SimConfig.trunk_com_offset_x``,
+  ``_z``).
 
-:class:`FaultyPlant` wraps a :class:`sim_bridge.plant.BipedPlant` with both,
+:class:`hip_reflex.eval.faulty_plant.FaultyPlant` wraps a :class:`sim_bridge.plant.BipedPlant` with both,
 so the unchanged no-ROS episode runner :func:`hip_reflex.eval.evaluation.run_episode`
 plays the faulty robot (pass it as ``plant=``).  What a fault means for the
 controller follows the reflex node's semantics (docs/nodes.md):
@@ -43,7 +48,6 @@ nominal estimator reads ``z0`` the true height is ``s (z0 - r) + r``
 estimator's ``x`` is then ``1/s`` of the truth (a gain error as well).
 """
 
-from collections import deque
 from dataclasses import dataclass, replace
 import math
 from typing import Optional, Tuple
@@ -52,7 +56,7 @@ from hip_reflex.errors import InvalidInput
 from hip_reflex.model.robot_model import RobotModel
 import numpy as np
 
-__all__ = ['FaultConfig', 'FaultDraw', 'FaultyPlant', 'FaultySensors', 'NO_FAULTS',
+__all__ = ['FaultConfig', 'FaultDraw', 'NO_FAULTS', 'PAYLOAD_FAULTS', 'check_rng',
            'draw_faults', 'simulated_config']
 
 
@@ -104,6 +108,18 @@ class FaultConfig:
     stiffness_error : float
         Half-range of the relative error of the SEA spring stiffness, drawn
         separately for the hips and the knees [-].
+    payload_mass : tuple of 2 float
+        Range ``(lo, hi)`` of the payload's relative change of the trunk mass,
+        uniform, ``-0.5 <= lo <= hi <= 1`` [-] (on top of ``mass_error``).
+    payload_com_x : float
+        Half-range of the trunk CoM's fore/aft offset from the hip, uniform [m],
+        at most 0.08 (the trunk box).
+    payload_com_z : tuple of 2 float
+        Range ``(lo, hi)`` of the trunk CoM's offset up from the hip, uniform,
+        ``-0.15 <= lo <= hi <= 0.15`` [m].
+
+    A config without a payload (all three zero) draws exactly the random
+    numbers it drew before the payload existed (same episodes per seed).
 
     """
 
@@ -120,6 +136,9 @@ class FaultConfig:
     inertia_error: float = 0.2  # [-]
     com_height_error: float = 0.2  # [-]
     stiffness_error: float = 0.3  # [-]
+    payload_mass: Tuple[float, float] = (0.0, 0.0)  # [-]
+    payload_com_x: float = 0.0  # [m]
+    payload_com_z: Tuple[float, float] = (0.0, 0.0)  # [m]
 
     def __post_init__(self):
         """Validate every field (FaultConfigError names the bad one)."""
@@ -135,6 +154,24 @@ class FaultConfig:
             raise FaultConfigError(
                 f'FaultConfig.delay_ticks must be two ints 0 <= lo <= hi <= 100, got {ticks!r}')
         object.__setattr__(self, 'delay_ticks', ticks)
+        _nonnegative('payload_com_x', self.payload_com_x, 0.08)
+        for name, low, high in (('payload_mass', -0.5, 1.0), ('payload_com_z', -0.15, 0.15)):
+            value = getattr(self, name)
+            try:
+                lo, hi = (float(v) for v in value)
+            except (TypeError, ValueError):
+                raise FaultConfigError(f'FaultConfig.{name} must be two numbers (lo, hi), '
+                                       f'got {value!r}') from None
+            if not low <= lo <= hi <= high:  # also rejects nan
+                raise FaultConfigError(f'FaultConfig.{name} must be {low} <= lo <= hi <= '
+                                       f'{high}, got {value!r}')
+            object.__setattr__(self, name, (lo, hi))
+
+    @property
+    def has_payload(self) -> bool:
+        """Return whether a payload is drawn (any of its ranges non-zero)."""
+        return (self.payload_mass != (0.0, 0.0) or self.payload_com_x != 0.0
+                or self.payload_com_z != (0.0, 0.0))
 
 
 #: No faults at all (every level zero): the wrapper then passes the plant through.
@@ -142,6 +179,11 @@ NO_FAULTS = FaultConfig(pitch_noise=0.0, pitch_bias=0.0, gyro_noise=0.0, gyro_bi
                         accel_noise=0.0, joint_position_noise=0.0, joint_velocity_noise=0.0,
                         drop_probability=0.0, delay_ticks=(0, 0), mass_error=0.0,
                         inertia_error=0.0, com_height_error=0.0, stiffness_error=0.0)
+
+#: The default faults plus the unmodelled payload of the recovery-quality
+#: requirement: trunk mass -20 % to +30 %, its CoM +-3 cm fore/aft, 0 to 5 cm up.
+PAYLOAD_FAULTS = FaultConfig(payload_mass=(-0.2, 0.3), payload_com_x=0.03,
+                             payload_com_z=(0.0, 0.05))
 
 
 @dataclass(frozen=True)
@@ -161,6 +203,10 @@ class FaultDraw:
         True / nominal robot mass, trunk inertia, standing CoM height.
     hip_stiffness_scale, knee_stiffness_scale : float
         True / nominal SEA spring stiffness.
+    trunk_mass_scale : float
+        The payload: true / nominal trunk mass, on top of ``mass_scale``.
+    trunk_com_x, trunk_com_z : float
+        The payload: the trunk CoM fore of and above the hip [m].
 
     """
 
@@ -172,6 +218,9 @@ class FaultDraw:
     com_height_scale: float = 1.0
     hip_stiffness_scale: float = 1.0
     knee_stiffness_scale: float = 1.0
+    trunk_mass_scale: float = 1.0
+    trunk_com_x: float = 0.0  # [m]
+    trunk_com_z: float = 0.0  # [m]
 
     def as_dict(self) -> dict:
         """Return the draw as a plain dict (for reports)."""
@@ -179,10 +228,13 @@ class FaultDraw:
                 'delay_ticks': self.delay_ticks, 'mass_scale': self.mass_scale,
                 'inertia_scale': self.inertia_scale, 'com_height_scale': self.com_height_scale,
                 'hip_stiffness_scale': self.hip_stiffness_scale,
-                'knee_stiffness_scale': self.knee_stiffness_scale}
+                'knee_stiffness_scale': self.knee_stiffness_scale,
+                'trunk_mass_scale': self.trunk_mass_scale, 'trunk_com_x': self.trunk_com_x,
+                'trunk_com_z': self.trunk_com_z}
 
 
-def _check_rng(rng):
+def check_rng(rng):
+    """Raise ValueError unless ``rng`` is a :class:`numpy.random.Generator`."""
     if not isinstance(rng, np.random.Generator):
         raise ValueError(f'rng must be a numpy.random.Generator, got {rng!r}')
 
@@ -199,13 +251,13 @@ def draw_faults(config: FaultConfig, rng: np.random.Generator) -> FaultDraw:
     """
     if not isinstance(config, FaultConfig):
         raise ValueError(f'config must be a FaultConfig, got {config!r}')
-    _check_rng(rng)
+    check_rng(rng)
 
     def scale(half):
         return float(1.0 + rng.uniform(-half, half))
 
     lo, hi = config.delay_ticks
-    return FaultDraw(
+    draw = FaultDraw(
         pitch_bias=float(rng.uniform(-config.pitch_bias, config.pitch_bias)),
         gyro_bias=tuple(float(v) for v in rng.uniform(-config.gyro_bias, config.gyro_bias, 3)),
         delay_ticks=int(rng.integers(lo, hi + 1)),
@@ -213,6 +265,11 @@ def draw_faults(config: FaultConfig, rng: np.random.Generator) -> FaultDraw:
         com_height_scale=scale(config.com_height_error),
         hip_stiffness_scale=scale(config.stiffness_error),
         knee_stiffness_scale=scale(config.stiffness_error))
+    if not config.has_payload:  # drawn last: a config without one draws as before
+        return draw
+    return replace(draw, trunk_mass_scale=float(1.0 + rng.uniform(*config.payload_mass)),
+                   trunk_com_x=float(rng.uniform(-config.payload_com_x, config.payload_com_x)),
+                   trunk_com_z=float(rng.uniform(*config.payload_com_z)))
 
 
 def simulated_config(draw: FaultDraw, base=None, model: Optional[RobotModel] = None):
@@ -223,7 +280,9 @@ def simulated_config(draw: FaultDraw, base=None, model: Optional[RobotModel] = N
     ``inertia_scale``, both leg links times ``s = (z0 c - r) / (z0 - r)`` and the
     standing CoM height ``z0 c`` (``c = com_height_scale``, ``z0`` and ``r``
     from ``model``; see the module docstring), SEA stiffness times the hip and
-    knee scales.  The controller keeps ``model``.
+    knee scales, the trunk mass also times ``trunk_mass_scale`` and its CoM
+    offset ``(trunk_com_x, trunk_com_z)`` (the payload).  The controller keeps
+    ``model``.
 
     Parameters
     ----------
@@ -245,7 +304,9 @@ def simulated_config(draw: FaultDraw, base=None, model: Optional[RobotModel] = N
     s = (height - r) / (z0 - r)
     m = draw.mass_scale
     return base.with_changes(
-        trunk_mass=base.trunk_mass * m, thigh_mass=base.thigh_mass * m,
+        trunk_mass=base.trunk_mass * m * draw.trunk_mass_scale,
+        trunk_com_offset_x=draw.trunk_com_x, trunk_com_offset_z=draw.trunk_com_z,
+        thigh_mass=base.thigh_mass * m,
         shank_mass=base.shank_mass * m,
         trunk_pitch_inertia=base.trunk_pitch_inertia * draw.inertia_scale,
         thigh_length=base.thigh_length * s, shank_length=base.shank_length * s,
@@ -255,181 +316,3 @@ def simulated_config(draw: FaultDraw, base=None, model: Optional[RobotModel] = N
         knee_actuator=replace(base.knee_actuator,
                               stiffness=base.knee_actuator.stiffness
                               * draw.knee_stiffness_scale))
-
-
-def _pitch_rotate(quat_xyzw, angle):
-    """Return ``q * q_y(angle)``: the trunk orientation turned by ``angle`` about its y axis."""
-    x, y, z, w = (float(v) for v in quat_xyzw)
-    c, s = math.cos(0.5 * angle), math.sin(0.5 * angle)
-    # Hamilton product (w, x, y, z) * (c, 0, s, 0).
-    return np.array([x * c - z * s, y * c + w * s, z * c + x * s, w * c - y * s])
-
-
-class FaultySensors:
-    """
-    Noise, bias, drops and delay on a stream of plant observations.
-
-    Parameters
-    ----------
-    config : FaultConfig
-        Noise levels and the drop probability.
-    draw : FaultDraw
-        Biases and the delay of this episode.
-    rng : numpy.random.Generator
-        Source of the per-tick noise and drops.
-
-    """
-
-    def __init__(self, config: FaultConfig, draw: FaultDraw, rng: np.random.Generator):
-        if not isinstance(config, FaultConfig):
-            raise ValueError(f'config must be a FaultConfig, got {config!r}')
-        if not isinstance(draw, FaultDraw):
-            raise ValueError(f'draw must be a FaultDraw, got {draw!r}')
-        _check_rng(rng)
-        self._cfg = config
-        self._draw = draw
-        self._rng = rng
-        self._line = deque()
-        self._delivered = None
-        self.dropped_joints = 0
-        self.dropped_imu = 0
-
-    def corrupt(self, obs):
-        """Return ``obs`` with noise and biases on its joint and IMU readings."""
-        cfg, draw, rng = self._cfg, self._draw, self._rng
-        j, imu = obs.joints, obs.imu
-        n = len(j.position)
-        joints = replace(j, position=j.position + rng.normal(0.0, 1.0, n)
-                         * cfg.joint_position_noise,
-                         velocity=j.velocity + rng.normal(0.0, 1.0, n) * cfg.joint_velocity_noise)
-        pitch_error = draw.pitch_bias + cfg.pitch_noise * rng.normal()
-        gyro = (imu.angular_velocity_body + np.asarray(draw.gyro_bias)
-                + rng.normal(0.0, 1.0, 3) * cfg.gyro_noise)
-        imu = replace(imu, orientation_xyzw=_pitch_rotate(imu.orientation_xyzw, pitch_error),
-                      angular_velocity_body=gyro,
-                      linear_acceleration_body=imu.linear_acceleration_body
-                      + rng.normal(0.0, 1.0, 3) * cfg.accel_noise)
-        return replace(obs, joints=joints, imu=imu)
-
-    def start(self, rest_obs, dt):
-        """
-        Begin an episode: fill the delay line with the rest state before ``t = 0``.
-
-        ``rest_obs`` is the robot at rest; its readings are stamped
-        ``-d dt, ..., -dt`` (the time before the push).
-        """
-        self._line.clear()
-        self._delivered = None
-        d = self._draw.delay_ticks
-        for i in range(d):
-            self._line.append(self.corrupt(replace(rest_obs, time=(i - d) * dt)))
-
-    def deliver(self, obs):
-        """
-        Push the true ``obs`` into the delay line and return what the controller gets.
-
-        Returns
-        -------
-        (Observation, bool)
-            The delivered observation (the current ground truth, the delayed,
-            possibly held readings and their stamp) and whether the joint
-            sample was dropped (no tick: the caller keeps the last command).
-
-        """
-        self._line.append(self.corrupt(obs))
-        sample = self._line.popleft()
-        previous = self._delivered
-        dropped = False
-        if previous is not None:
-            p = self._cfg.drop_probability
-            if p > 0.0 and self._rng.random() < p:
-                sample, dropped = previous, True
-                self.dropped_joints += 1
-            elif p > 0.0 and self._rng.random() < p:
-                sample = replace(sample, imu=previous.imu)
-                self.dropped_imu += 1
-        self._delivered = sample
-        return replace(sample, truth=obs.truth), dropped
-
-
-class FaultyPlant:
-    """
-    A :class:`sim_bridge.plant.BipedPlant` with model error and faulty sensors.
-
-    Implements what :func:`hip_reflex.eval.evaluation.run_episode` uses of a plant
-    (``reset``, ``step``, ``observe``, ``apply_impulse``, ``time_step``,
-    ``standing_efforts``, ``close``).
-
-    Parameters
-    ----------
-    config : FaultConfig
-        Fault levels.
-    rng : numpy.random.Generator
-        Seeded source of every random number of the episode.
-    draw : FaultDraw, optional
-        Use this realisation instead of drawing one from ``rng``.
-    base : SimConfig, optional
-        Nominal simulation.
-    model : RobotModel, optional
-        The controller's model (for the CoM height error).
-
-    """
-
-    def __init__(self, config: FaultConfig, rng: np.random.Generator,
-                 draw: Optional[FaultDraw] = None, base=None, model=None):
-        from sim_bridge.plant import BipedPlant
-        _check_rng(rng)
-        self.draw = draw_faults(config, rng) if draw is None else draw
-        self.sim_config = simulated_config(self.draw, base, model)
-        self.plant = BipedPlant(self.sim_config)
-        self.sensors = FaultySensors(config, self.draw, rng)
-        self.time_step = self.plant.time_step
-        self._last_efforts = None
-        self._obs = None
-
-    @property
-    def delay(self) -> float:
-        """Sensing delay [s]: the episode's stamps lag the plant by this much."""
-        return self.draw.delay_ticks * self.time_step
-
-    @property
-    def standing_efforts(self):
-        """Return the static joint torques of the reset posture [N m]."""
-        return self.plant.standing_efforts
-
-    def reset(self, x=0.0, x_dot=0.0, theta=0.0, theta_dot=0.0):
-        """Reset to rest, start the delay line there, then apply the perturbation."""
-        rest = self.plant.reset()
-        self.sensors.start(rest, self.time_step)
-        obs = self.plant.reset(x=x, x_dot=x_dot, theta=theta, theta_dot=theta_dot)
-        self._last_efforts = self.plant.standing_efforts
-        self._obs, self._hold = self.sensors.deliver(obs)
-        return self._obs
-
-    def step(self, joint_efforts):
-        """Step with ``joint_efforts``, or with the last ones if this tick's sample was lost."""
-        efforts = self._last_efforts if self._hold else joint_efforts
-        self._last_efforts = efforts
-        obs = self.plant.step(efforts)
-        self._obs, self._hold = self.sensors.deliver(obs)
-        return self._obs
-
-    def observe(self):
-        """Return the last delivered observation with the current ground truth."""
-        return replace(self._obs, truth=self.plant.observe().truth)
-
-    def apply_impulse(self, delta_x_dot=0.0, delta_theta_dot=0.0):
-        """Apply an impulse to the simulated robot (seen by the sensors after the delay)."""
-        self.plant.apply_impulse(delta_x_dot=delta_x_dot, delta_theta_dot=delta_theta_dot)
-
-    def close(self):
-        """Close the simulated robot."""
-        self.plant.close()
-
-    def __enter__(self):
-        """Enter a ``with`` block."""
-        return self
-
-    def __exit__(self, *exc):
-        """Close on leaving a ``with`` block."""
-        self.close()
