@@ -5,9 +5,10 @@ Generalised coordinates ``q = (x_t, z_t, theta, q_hip_l, q_knee_l, q_hip_r,
 q_knee_r)``: trunk frame (= hip axis) position in world x-z [m], trunk pitch
 [rad], joint angles [rad]. The trunk CoM is ``(trunk_com_offset_x,
 trunk_com_offset_z)`` in the trunk frame, ``R_y(theta)`` of it in the world:
-``(cx cos theta + cz sin theta, -cx sin theta + cz cos theta)``. A link of length ``l`` at absolute angle ``phi`` (from world
--z, about +y) spans ``(-l sin phi, -l cos phi)``, with
-``phi_thigh = theta + q_hip`` and ``phi_shank = theta + q_hip + q_knee``.
+``(cx cos theta + cz sin theta, -cx sin theta + cz cos theta)``. A link of
+length ``l`` at absolute angle ``phi`` (from world -z, about +y) spans
+``(-l sin phi, -l cos phi)``, with ``phi_thigh = theta + q_hip`` and
+``phi_shank = theta + q_hip + q_knee``.
 
 Used to set up consistent initial states (reset, impulses); the ground truth of
 the plant comes from PyBullet's link states, not from here.

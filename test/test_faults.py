@@ -109,8 +109,8 @@ def test_payload_draws_are_seeded_within_their_ranges_and_reach_the_robot():
     sim = simulated_config(draw)
     assert sim.trunk_mass == pytest.approx(20.0 * 1.1 * draw.trunk_mass_scale)
     assert sim.thigh_mass == pytest.approx(0.45 * 1.1)
-    assert (sim.trunk_com_offset_x, sim.trunk_com_offset_z) == (draw.trunk_com_x,
-                                                                 draw.trunk_com_z)
+    assert sim.trunk_com_offset_x == draw.trunk_com_x
+    assert sim.trunk_com_offset_z == draw.trunk_com_z
 
 
 @pytest.mark.parametrize('field, value, text', [

@@ -18,7 +18,8 @@ Two kinds of faults, both drawn from a seeded :class:`numpy.random.Generator`
   to 3 cm fore or aft and 5 cm up of the hip (``SimConfig.trunk_com_offset_x``,
   ``_z``).
 
-:class:`hip_reflex.eval.faulty_plant.FaultyPlant` wraps a :class:`sim_bridge.plant.BipedPlant` with both,
+:class:`hip_reflex.eval.faulty_plant.FaultyPlant` wraps a
+:class:`sim_bridge.plant.BipedPlant` with both,
 so the unchanged no-ROS episode runner :func:`hip_reflex.eval.evaluation.run_episode`
 plays the faulty robot (pass it as ``plant=``).  What a fault means for the
 controller follows the reflex node's semantics (docs/nodes.md):
