@@ -9,8 +9,12 @@ the virtual-leg height hold, :mod:`hip_reflex.control.efforts`), the mode and a
 human-readable reason.  Modes:
 
 ``STANDING``
-    Saturated LQR, ``tau = clip(-K s, +-tau_max)`` with ``s = (x, x_dot,
-    theta, theta_dot)`` and ``K`` from :func:`hip_reflex.control.lqr.design_lqr`.
+    Saturated LQR, ``tau = clip(tau_h - K s, +-tau_max)`` with ``s = (x,
+    x_dot, theta, theta_dot)`` corrected by the payload estimate and
+    ``tau_h`` the torque that holds the payload's weight
+    (:mod:`hip_reflex.control.payload`, ``payload``; off: the plain LQR),
+    learnt while standing, kept through primitives; ``K`` from
+    :func:`hip_reflex.control.lqr.design_lqr`.
 ``PRIMITIVE``
     A push was detected and the follower of ``controller``
     (:data:`hip_reflex.control.followers.FOLLOWERS`) commands.  With
@@ -56,6 +60,7 @@ from hip_reflex.control.followers import FOLLOWERS, push_label
 from hip_reflex.control.lqr import saturated_law
 from hip_reflex.control.model_gate import ModelGate
 from hip_reflex.control.orbit_tail import OrbitTail
+from hip_reflex.control.payload import PayloadEstimate
 from hip_reflex.control.sensor_guard import finite_state, SensorGuard
 from hip_reflex.estimation.adaptation import TorqueGainIdentifier
 from hip_reflex.estimation.detector import DisturbanceEvent
@@ -113,6 +118,7 @@ class Commander:
         self._cold = ColdStart(identifier)
         self._guard = SensorGuard(model, config.sensor_timeout)
         self._ticks = TickPeriod(config.control_period)  # the measured tick period
+        self._payload = PayloadEstimate(config.payload)  # outlives reset()
         self.reset()
         if identifier is not None:
             self._adapt()
@@ -169,7 +175,12 @@ class Commander:
             self._reason = f'{gate.untrusted_reason}: primitive dropped, LQR'
 
     def reset(self):
-        """Back to STANDING with no plan and no remembered state (the identifier stays)."""
+        """
+        Back to STANDING with no plan and no remembered state.
+
+        The identifier and the payload estimate stay: they hold what was learnt
+        of the robot, which a cancelled push or a best effort does not change.
+        """
         self._mode = Mode.STANDING
         self._primitive = None
         self._start = None
@@ -356,8 +367,7 @@ class Commander:
                 if follower.closed_loop:
                     self._handed_over = True
                     if cfg.closed_loop.orbit_tail:
-                        self._orbit = OrbitTail(now, (state.x, state.x_dot, state.theta,
-                                                      state.theta_dot))
+                        self._orbit = OrbitTail(now, self._payload.corrected(state))
                 self._primitive = None
                 self._start = None
             else:
@@ -379,14 +389,33 @@ class Commander:
         return Command(now, Mode.PRIMITIVE, tau, self._efforts(tau, state), self._reason,
                        primitive=self._primitive, primitive_start=self._start)
 
+    @property
+    def payload(self) -> Tuple[float, float, float]:
+        """Return the payload estimate ``(b0, p_x, p_z)`` [m] (:mod:`.payload`)."""
+        est = self._payload
+        return est.offset, est.p_x, est.p_z
+
     def _standing_torque(self, now, state) -> float:
-        """Return the LQR torque [N m]: on the orbit tail after a hand-over, else plain."""
+        """
+        Return the LQR torque [N m]: on the orbit tail after a hand-over, else plain.
+
+        Both on the state corrected by the payload estimate, with its holding
+        torque fed forward; the estimate then learns from this tick.
+        """
+        payload = self._payload
+        corrected = payload.corrected(state)
+        hold = payload.feedforward(state.theta, self._params)
+        tau = None
         if self._orbit is not None:
-            tau = self._orbit.torque(now, state, self._gain, self._omega, self._tau_max)
-            if tau is not None:
-                return tau
-            self._orbit = None
-        return self.lqr_torque(state)
+            tau = self._orbit.torque(now, corrected, self._gain, self._omega, self._tau_max,
+                                     hold)
+            if tau is None:
+                self._orbit = None
+        if tau is None:
+            tau = saturated_law(self._gain, corrected.x, corrected.x_dot, state.theta,
+                                state.theta_dot, self._tau_max, hold)
+        payload.update(self._ticks.period, state, tau, abs(tau) >= self._tau_max, self._params)
+        return tau
 
     def _efforts(self, tau, state):
         return command_efforts(self._model, tau, state, self._config.height_gains)

@@ -12,6 +12,7 @@ import math
 from typing import Optional, Sequence, Tuple
 
 from hip_reflex.control.control_defaults import lqr_gain as design_gain
+from hip_reflex.control.payload import PayloadConfig
 from hip_reflex.control.replanner import ClosedLoopConfig, CONTROLLERS
 from hip_reflex.estimation.adaptation import AdaptationConfig
 from hip_reflex.model.robot_model import RobotModel
@@ -65,6 +66,10 @@ class CommanderConfig:
         LQR weights (:func:`hip_reflex.control.control_defaults.lqr_gain`) with which
         ``lqr_gain`` is re-designed for an identified model that is off beyond
         the tolerance; None: the gain is kept (the gate still acts).
+    payload : PayloadConfig
+        The standing law's online payload estimate, CoM bias and holding
+        torque (:mod:`hip_reflex.control.payload`); off by default here (the
+        nodes and :mod:`hip_reflex.eval.evaluation` turn it on).
 
     """
 
@@ -80,6 +85,7 @@ class CommanderConfig:
     closed_loop: ClosedLoopConfig = ClosedLoopConfig()
     adaptation: AdaptationConfig = AdaptationConfig(enabled=False)
     lqr_weights: Optional[Tuple[Sequence[float], float]] = None
+    payload: PayloadConfig = PayloadConfig()
 
     def __post_init__(self):
         if self.controller not in CONTROLLERS:
@@ -121,6 +127,9 @@ class CommanderConfig:
             except (TypeError, ValueError) as exc:
                 raise ValueError(f'CommanderConfig.lqr_weights must be (q, r) of an LQR '
                                  f'design, got {self.lqr_weights!r}: {exc}') from None
+        if not isinstance(self.payload, PayloadConfig):
+            raise ValueError(f'CommanderConfig.payload must be a PayloadConfig, '
+                             f'got {self.payload!r}')
         if not isinstance(self.height_gains, HeightGains):
             raise ValueError(f'CommanderConfig.height_gains must be HeightGains, '
                              f'got {self.height_gains!r}')

@@ -23,7 +23,8 @@ import numpy as np
 from scipy.linalg import solve_continuous_are, solve_discrete_are
 from scipy.signal import cont2discrete
 
-__all__ = ['closed_loop_eigenvalues', 'design_lqr', 'lipfm_matrices', 'lqr_torque']
+__all__ = ['closed_loop_eigenvalues', 'design_lqr', 'integral_eigenvalues', 'lipfm_matrices',
+           'lqr_torque']
 
 
 def lipfm_matrices(params):
@@ -171,9 +172,43 @@ def closed_loop_eigenvalues(params, gain, dt=None):
     return np.linalg.eigvals(a_mat - b_mat @ k)
 
 
-def saturated_law(gain, x, x_dot, theta, theta_dot, tau_max):
+def integral_eigenvalues(params, gain, integral_gain):
     """
-    Saturated LQR law ``tau = clip(-K s, -tau_max, tau_max)`` [N m] on plain floats.
+    Return the eigenvalues of the LQR augmented with the pitch integral (continuous).
+
+    The state ``(x, x_dot, theta, theta_dot, z)`` with ``z_dot = theta`` and
+    ``tau = -K s - k_i z`` (:mod:`hip_reflex.control.pitch_integral`).
+
+    Parameters
+    ----------
+    params : LipfmParams
+        Model parameters.
+    gain : array_like
+        ``K``, 4 entries.
+    integral_gain : float
+        ``k_i`` [N m / (rad s)].
+
+    Returns
+    -------
+    numpy.ndarray
+        Five complex eigenvalues.
+
+    """
+    a_mat, b_mat = lipfm_matrices(params)
+    k = _checks.finite_array('gain', gain, InvalidParameter).reshape(-1)
+    if k.shape != (4,):
+        raise InvalidParameter(f'gain must have 4 entries, got shape {k.shape}')
+    k_i = _checks.real('integral_gain', integral_gain, InvalidParameter)
+    a_aug = np.zeros((5, 5))
+    a_aug[:4, :4] = a_mat
+    a_aug[4, 2] = 1.0
+    b_aug = np.vstack([b_mat, [[0.0]]])
+    return np.linalg.eigvals(a_aug - b_aug @ np.append(k, k_i).reshape(1, 5))
+
+
+def saturated_law(gain, x, x_dot, theta, theta_dot, tau_max, bias=0.0):
+    """
+    Saturated LQR law ``tau = clip(bias - K s, -tau_max, tau_max)`` [N m] on plain floats.
 
     The kernel of :func:`lqr_torque` without its input validation (numpy, tens
     of microseconds), for control paths where ``K`` was validated once when it
@@ -188,6 +223,9 @@ def saturated_law(gain, x, x_dot, theta, theta_dot, tau_max):
         The state (or its deviation from a reference).
     tau_max : float
         Torque limit [N m], ``> 0``.
+    bias : float
+        A torque added before the clip [N m] (the pitch integral's,
+        :mod:`hip_reflex.control.pitch_integral`).
 
     Returns
     -------
@@ -195,7 +233,7 @@ def saturated_law(gain, x, x_dot, theta, theta_dot, tau_max):
         The hip torque, ``|tau| <= tau_max``.
 
     """
-    tau = -(gain[0] * x + gain[1] * x_dot + gain[2] * theta + gain[3] * theta_dot)
+    tau = bias - (gain[0] * x + gain[1] * x_dot + gain[2] * theta + gain[3] * theta_dot)
     if not math.isfinite(tau):
         return 0.0
     return tau_max if tau > tau_max else (-tau_max if tau < -tau_max else tau)

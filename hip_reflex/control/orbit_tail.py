@@ -31,16 +31,20 @@ class OrbitTail:
         self._stamp = stamp
         self._handed = state
 
-    def torque(self, now: float, state, gain, omega: float, tau_max: float) -> Optional[float]:
+    def torque(self, now: float, state, gain, omega: float, tau_max: float,
+               bias: float = 0.0) -> Optional[float]:
         """
         Return the tail LQR torque [N m] at ``now``, or None once the orbit has decayed.
 
         ``state`` is the estimate (``x``, ``x_dot``, ``theta``, ``theta_dot``);
         after ``30 / omega`` the reference is nothing (the plain LQR from then on).
+        ``bias`` [N m] is added before the clip (the torque that holds a
+        payload, :mod:`hip_reflex.control.payload`; ``state`` and the
+        hand-over state are then the corrected ones).
         """
         elapsed = now - self._stamp
         if elapsed * omega > 30.0:
             return None
         ref = orbit_reference(self._handed, omega, max(elapsed, 0.0))
         return saturated_law(gain, state.x - ref[0], state.x_dot - ref[1],
-                             state.theta, state.theta_dot, tau_max)
+                             state.theta, state.theta_dot, tau_max, bias)

@@ -154,7 +154,7 @@ def generator_config_from(values) -> GeneratorConfig:
             unrecoverable_exit_s=float(values['unrecoverable_exit_s']),
             height_gains=shared.height_gains,
             controller=controller if enabled else 'lqr', closed_loop=closed,
-            adaptation=adaptation, lqr_weights=(TUNED_Q, TUNED_R))
+            adaptation=adaptation, lqr_weights=(TUNED_Q, TUNED_R), payload=shared.payload)
     except ValueError as exc:
         raise ParameterRejected(f'closed_loop / commander settings: {exc}') from exc
     return GeneratorConfig(shared=shared, controller=commander.controller, enabled=enabled,

@@ -198,7 +198,7 @@ class LqrFallback(Node):
                 controller='lqr', lqr_gain=tuple(config.gain), lqr_weights=(config.q, config.r),
                 control_period=1.0 / shared.tick.control_rate,
                 sensor_timeout=shared.tick.sensor_timeout, height_gains=shared.height_gains,
-                adaptation=AdaptationConfig(enabled=False))
+                adaptation=AdaptationConfig(enabled=False), payload=shared.payload)
             self._own = (config, Commander(shared.model, commander_config, shared.lipfm))
         return self._own[1]
 

@@ -19,6 +19,7 @@ import math
 from typing import Any, Mapping, Optional, Tuple
 
 from hip_reflex.control.control_defaults import IDENTIFIED
+from hip_reflex.control.payload import PayloadConfig
 from hip_reflex.estimation.imu_frame import mounting_quaternion
 from hip_reflex.model.lipfm import LipfmParams
 from hip_reflex.model.robot_model import RobotModel
@@ -40,6 +41,12 @@ SHARED_SPECS: Tuple[ParamSpec, ...] = ROBOT_SPECS + LIPFM_SPECS + (
     ParamSpec('height_hold.stiffness', 400.0, 'CoM height hold stiffness k_p of '
               'F_z = M (g + k_p (z0 - z) - k_d z_dot)', '1/s^2', 0.0, 1.0e5),
     ParamSpec('height_hold.damping', 40.0, 'CoM height hold damping k_d', '1/s', 0.0, 1.0e4),
+    ParamSpec('payload.enabled', False, 'Standing law: estimate an unmodelled payload '
+              "(the CoM bias and the trunk weight's torque) while standing and correct the "
+              'LQR with it; the same in every node that commands (hip_reflex.control.payload)',
+              '-'),
+    ParamSpec('payload.window_time', PayloadConfig().window_time, 'Payload estimate: '
+              'length of a standing window', 's', 0.05, 10.0),
     ParamSpec('margin_warn', 0.2, 'Capture margin 1 - |S0|/Phi below which a push is '
               'reported as WARN', '-', 0.0, 1.0),
     ParamSpec('imu.frame_id', 'imu_link', 'frame_id of /imu/data; a sample in another '
@@ -64,6 +71,8 @@ class SharedConfig:
         ``lipfm.inertia``; ``tau_max`` and ``gravity`` of the robot model.
     height_gains : HeightGains
         Knee height-hold gains.
+    payload : PayloadConfig
+        The standing law's payload estimate.
     margin_warn : float
         WARN threshold on the capture margin [-].
     tick : TickConfig
@@ -82,6 +91,7 @@ class SharedConfig:
     tick: TickConfig
     imu_frame_id: str = 'imu_link'
     imu_mounting: Optional[Tuple[float, float, float, float]] = None
+    payload: PayloadConfig = PayloadConfig()
 
 
 def shared_config_from(values: Mapping[str, Any]) -> SharedConfig:
@@ -101,4 +111,6 @@ def shared_config_from(values: Mapping[str, Any]) -> SharedConfig:
                         margin_warn=float(values['margin_warn']),
                         tick=tick_config_from(values),
                         imu_frame_id=str(values['imu.frame_id']),
-                        imu_mounting=mounting_quaternion(roll, pitch, yaw))
+                        imu_mounting=mounting_quaternion(roll, pitch, yaw),
+                        payload=PayloadConfig(enabled=bool(values['payload.enabled']),
+                                              window_time=float(values['payload.window_time'])))
