@@ -71,6 +71,32 @@ def measure(config, push, plant, stand, seed=0):
     return out
 
 
+def recovery(args, changes):
+    """Print the median recovery time [s] per controller and paper push (nominal robot)."""
+    from sim_bridge.plant import BipedPlant
+    with BipedPlant() as plant:
+        for controller in args.controllers.split(','):
+            config = controller_config(controller, **changes)
+            for name, scenario in PAPER_SCENARIOS.items():
+                times = []
+                for seed in range(args.recovery_seeds):
+                    if scenario.pitch == 0.0:  # as bench_recovery.py: stand, then pushed
+                        r = run_episode(config, Push(), duration=args.stand + 4.0, seed=seed,
+                                        plant=plant, record=False, stop_on_recovery=0.5,
+                                        second_push=(args.stand, scenario.dx_dot,
+                                                     scenario.dtheta_dot))
+                        pushed_at = args.stand
+                    else:
+                        r = run_episode(config, scenario, duration=4.0, seed=seed,
+                                        plant=plant, record=False, stop_on_recovery=0.5)
+                        pushed_at = 0.0
+                    times.append(np.inf if r.recovery_time is None
+                                 else r.recovery_time - pushed_at)
+                print(f'{controller:11s} {name:4s} median {np.median(times):6.3f} s, '
+                      f'worst {np.max(times):6.3f} s, falls-or-unrecovered '
+                      f'{int(np.sum(~np.isfinite(times)))}/{len(times)}', flush=True)
+
+
 def main():
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
@@ -83,6 +109,9 @@ def main():
                         help='the online payload estimate; default: as deployed')
     parser.add_argument('--window-time', type=float, default=None)
     parser.add_argument('--blend-time', type=float, default=None)
+    parser.add_argument('--recovery-seeds', type=int, default=0,
+                        help='instead: recovery times [s] of the nominal robot in the '
+                             'protocol of bench_recovery.py over this many seeds')
     parser.add_argument('--json', default=None)
     args = parser.parse_args()
     from sim_bridge.config import SimConfig
@@ -92,6 +121,9 @@ def main():
         times = {k: v for k, v in (('window_time', args.window_time),
                                    ('blend_time', args.blend_time)) if v is not None}
         changes['payload'] = PayloadConfig(enabled=args.payload == 'on', **times)
+    if args.recovery_seeds:
+        recovery(args, changes)
+        return
     rows = []
     print(f'{"case":10s} {"controller":11s} {"push":5s} {"lean0":>7s} {"theta":>8s} {"x":>8s} '
           f'{"max|th|":>8s} {"max|x|":>7s} unrec fall')
