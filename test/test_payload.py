@@ -135,3 +135,17 @@ def test_a_fore_aft_payload_stands_upright_with_the_estimate_and_leans_without()
             assert np.max(np.abs(r.truth[tail, 0])) < 0.01  # the CoM over the feet
     assert lean[False] > 0.5
     assert lean[True] < 0.03
+
+
+def test_the_parameter_reaches_the_generator_and_the_standalone_lqr_node():
+    """``payload.enabled`` is shared: both Commanders' configurations carry it."""
+    from hip_reflex.nodes.generator_config import generator_config_from, GENERATOR_SPECS
+    from hip_reflex.nodes.lqr_node import lqr_config_from, LQR_SPECS
+    for enabled in (False, True):
+        values = {spec.name: spec.default for spec in GENERATOR_SPECS}
+        values.update({'payload.enabled': enabled, 'payload.window_time': 0.7})
+        commander = generator_config_from(values).commander
+        assert commander.payload == PayloadConfig(enabled=enabled, window_time=0.7)
+        values = {spec.name: spec.default for spec in LQR_SPECS}
+        values.update({'payload.enabled': enabled, 'payload.window_time': 0.7})
+        assert lqr_config_from(values).shared.payload == commander.payload
