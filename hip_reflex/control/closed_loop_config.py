@@ -56,6 +56,10 @@ class ClosedLoopConfig:
     track_tail : float
         Tracking: after the nominal ends, keep tracking its free decay for up
         to this long [s] (0: start a residual stage instead).
+    lqr_handover : bool
+        The hand-over rule: a push whose primitive is not shorter than the
+        LQR's predicted time into the hand-over box (same model) goes to the
+        LQR alone (no orbit tail, no re-entry).
 
     """
 
@@ -76,9 +80,10 @@ class ClosedLoopConfig:
     retrack_s: float = 0.08  # [m/s]
     retrack_theta: float = 0.15  # [rad]
     track_tail: float = 0.0  # [s]
+    lqr_handover: bool = True
 
     def __post_init__(self):
-        flags = ('continue_fresh', 'orbit_tail')
+        flags = ('continue_fresh', 'orbit_tail', 'lqr_handover')
         for name in flags:
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f'ClosedLoopConfig.{name} must be a bool, '

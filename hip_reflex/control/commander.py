@@ -353,7 +353,7 @@ class Commander:
             if tau is None:  # handed over to the LQR
                 self._mode = Mode.STANDING
                 self._follower = None
-                if follower.closed_loop:
+                if follower.closed_loop and not follower.lqr_faster:
                     self._handed_over = True
                     if cfg.closed_loop.orbit_tail:
                         self._orbit = OrbitTail(now, (state.x, state.x_dot, state.theta,

@@ -6,11 +6,14 @@ exact mean torque, :func:`hip_reflex.planning.primitives.mean_torque`): the
 torque budgets from ``kappa tau_max`` to
 ``tau_max``, fresh and gentle (residual-stage) plans within the pitch and
 friction limits, the stage count, the LQR, the pitch guard, the torque clip
-and the hand-over box.
+and the hand-over: the box, and the rule that a push whose primitive would
+not be shorter than the LQR's predicted settling time is the LQR's
+(:func:`hip_reflex.control.lqr_settling.lqr_settling_time`).
 """
 
 import math
 
+from hip_reflex.control.lqr_settling import lqr_settling_time
 from hip_reflex.control.orbit import orbit_deviation
 from hip_reflex.errors import UnrecoverableDisturbance
 from hip_reflex.model.lipfm import LipfmParams
@@ -45,6 +48,38 @@ class _Follower:
         self.replans = 0
         self.stages = 0
         self.reason = ''
+        self.lqr_faster = False  #: the push is handed to the LQR (the hand-over rule)
+        self.lqr_time = math.inf  #: the LQR's predicted settling time [s] of the push
+
+    def _judge_push(self, state):
+        """
+        Apply the hand-over rule to the push's first primitive, planned from ``state``.
+
+        The LQR takes the push when, in the model, it brings ``state`` into the
+        hand-over box for good no later than the primitive's duration ``T``
+        (:func:`lqr_settling_time` with the LQR saturated at ``tau_max``):
+        then following the primitive cannot be faster.  Off when
+        ``lqr_handover`` is False.
+        """
+        self.lqr_faster = False
+        self.lqr_time = math.inf
+        if not self._cfg.lqr_handover:
+            return
+        cfg = self._cfg
+        self.lqr_time = lqr_settling_time(
+            state, self._params, self._gain,
+            (cfg.handover_s, cfg.handover_theta, cfg.handover_theta_dot),
+            deadline=self.primitive.T)
+        self.lqr_faster = self.lqr_time <= self.primitive.T
+
+    def _handover_reason(self, s):
+        """Return why the follower hands over to the LQR at state ``s`` now, or None."""
+        if self.lqr_faster:
+            return (f'{self._name}: the LQR settles sooner (model: {self.lqr_time:.3g} s, '
+                    f'primitive T = {self.primitive.T:.3g} s), LQR')
+        if self.in_handover_box(s):
+            return f'{self._name}: inside the hand-over box, LQR'
+        return None
 
     def _solve(self, state, best_effort=True, prefer=None):
         """

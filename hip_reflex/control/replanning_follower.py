@@ -51,6 +51,7 @@ class ReplanningFollower(_Follower):
             If no primitive exists (the commander then goes UNRECOVERABLE).
 
         """
+        first = self.start_stamp is None
         self.primitive = self._solve_gentle(state) if gentle else self._solve(state)
         self.start_stamp = float(now)
         self._last_plan = float(now)
@@ -59,6 +60,8 @@ class ReplanningFollower(_Follower):
         if stage == 1:
             self.replans = 0
         self.reason = self._describe('planned')
+        if first:  # the push's own plan (not a re-track or a residual stage)
+            self._judge_push(state)
         return self.primitive
 
     def _describe(self, what):
@@ -139,8 +142,9 @@ class ReplanningFollower(_Follower):
         ``state`` is ``(x, x_dot, theta, theta_dot)`` measured at ``now``.
         """
         cfg = self._cfg
-        if self.in_handover_box(state):
-            self.reason = 'closed loop: inside the hand-over box, LQR'
+        handover = self._handover_reason(state)
+        if handover is not None:
+            self.reason = handover
             return None
         t = now - self.start_stamp + cfg.switch_advance
         phase = self._phase_at(t)

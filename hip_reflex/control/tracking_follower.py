@@ -38,6 +38,7 @@ class TrackingFollower(_Follower):
 
     def start(self, now, state, stage=1, gentle=False):
         """Plan the nominal from ``state`` at ``now`` (raises UnrecoverableDisturbance)."""
+        first = self.start_stamp is None
         self.primitive = self._solve_gentle(state) if gentle else self._solve(state)
         self.stages = stage
         self._guarded = False
@@ -47,6 +48,8 @@ class TrackingFollower(_Follower):
         self._nominal_t = 0.0
         self.reason = (f'tracking: sign {self.primitive.sign:+d}, T = {self.primitive.T:.4g} s, '
                        f'a = {self.primitive.a:.3g}, b = {self.primitive.b:.3g}')
+        if first:  # the push's own plan (not a re-track or a residual stage)
+            self._judge_push(state)
         return self.primitive
 
     def _nominal_at(self, t):
@@ -71,8 +74,9 @@ class TrackingFollower(_Follower):
     def torque(self, now, state, dt) -> Optional[float]:
         """Torque [N m] for ``[now, now + dt)``, or None to hand over to the LQR."""
         cfg = self._cfg
-        if self.in_handover_box(state):
-            self.reason = 'tracking: inside the hand-over box, LQR'
+        handover = self._handover_reason(state)
+        if handover is not None:
+            self.reason = handover
             return None
         if self._braking:
             # Latched pitch guard (hysteresis): brake fully until the trunk stops
