@@ -88,9 +88,16 @@ def bisect_largest(predicate, lo, hi, iterations):
 
 
 def _state(push, size):
-    """Perturbed LIPFM state ``(x, x_dot, theta, theta_dot)`` of a push of ``size``."""
+    """
+    Perturbed LIPFM state ``(x, x_dot, theta, theta_dot)`` of a push of ``size``.
+
+    ``push``: one of :data:`PUSHES`, or a direction ``(x_dot, theta_dot)``
+    per unit size (a combined push, e.g. the UTB's ``(0.4, 1.0)``).
+    """
+    if isinstance(push, tuple) and len(push) == 2:
+        return (0.0, size * push[0], 0.0, size * push[1])
     if push not in PUSHES:
-        raise ValueError(f'push must be one of {PUSHES}, got {push!r}')
+        raise ValueError(f'push must be one of {PUSHES} or (x_dot, theta_dot), got {push!r}')
     return (0.0, size, 0.0, 0.0) if push == 'x_dot' else (0.0, 0.0, 0.0, size)
 
 
@@ -109,7 +116,8 @@ def model_limit(push, params=IDENTIFIED, theta_max=THETA_MAX, rel_tol=1e-9):
 
     Bisection on :func:`model_feasible`; the upper end of the bracket is
     ``Phi`` for ``x_dot`` (paper Eq. 13: ``|S0| < Phi``) and is doubled from
-    1 rad/s for ``theta_dot`` until infeasible.
+    1 rad/s for ``theta_dot`` (and from 1 for a direction, :func:`_state`)
+    until infeasible.
     """
     if push == 'x_dot':
         hi = params.phi

@@ -58,7 +58,8 @@ class EpisodeResult:
     empty and ``estimate`` unset without ``record``).  ``events``: detector
     events; ``fallen``: the plant's fall flag; ``recovery_time`` [s] or None
     (:func:`recovery_time`); ``peak_pitch`` max ``|theta|`` [rad];
-    ``mode_switches``: commander mode changes; ``info``: free-form extras.
+    ``mode_switches``: commander mode changes; ``info``: free-form extras
+    (``'primitives'``: the ``(start stamp, Primitive)`` of each plan followed).
     """
 
     time: np.ndarray
@@ -201,6 +202,7 @@ def run_episode(config: CommanderConfig, push: Push, *, duration=3.0, seed=None,
         push_tick = None if second_push is None else int(round(second_push[0] / plant.time_step))
         omega = params.omega
         k_used = 0
+        primitives = []  # (start stamp, primitive) of each plan the Commander followed
         ok_since = None
         for k in range(n):
             if k == push_tick:
@@ -223,6 +225,10 @@ def run_episode(config: CommanderConfig, push: Push, *, duration=3.0, seed=None,
                         t_truth.com_velocity_world[0], t_truth.trunk_pitch,
                         t_truth.trunk_pitch_rate)
             tau[k] = cmd.tau
+            if cmd.primitive is not None and (
+                    not primitives or primitives[-1][1] is not cmd.primitive
+                    or primitives[-1][0] != cmd.primitive_start):
+                primitives.append((cmd.primitive_start, cmd.primitive))
             if record:
                 estimate[k] = (state.x, state.x_dot, state.theta, state.theta_dot) \
                     if state is not None else np.nan
@@ -249,7 +255,7 @@ def run_episode(config: CommanderConfig, push: Push, *, duration=3.0, seed=None,
         return EpisodeResult(time=time, truth=truth, estimate=estimate, tau=tau, modes=modes,
                              events=events, fallen=fallen, recovery_time=rec,
                              peak_pitch=float(np.max(np.abs(truth[:, 2]))),
-                             mode_switches=switches)
+                             mode_switches=switches, info={'primitives': primitives})
     finally:
         if own:
             plant.close()
