@@ -40,7 +40,7 @@ import math
 import multiprocessing
 
 from bench_capture_margin import model_limit
-from hip_reflex.control.control_defaults import IDENTIFIED, MU, THETA_MAX, TORQUE_HEADROOM
+from hip_reflex.control.control_defaults import IDENTIFIED, TORQUE_HEADROOM
 from hip_reflex.control.followers import FOLLOWERS
 from hip_reflex.eval.evaluation import controller_config, PAPER_SCENARIOS, Push, run_episode
 from hip_reflex.eval.torque_quality import planned_switches, torque_quality
@@ -198,9 +198,9 @@ def main():
                           f' --seeds {args.seeds}',
                'cpu': cpu_model(), 'seeds': args.seeds, 'first_seed': args.first_seed,
                'stand_s': args.stand, 'results': rows, 'sweep': sweep,
-               'notes': 'Medians over the seeds. T: the model duration of the reflex\'s first '
+               'notes': "Medians over the seeds. T: the model duration of the reflex's first "
                         'primitive from the push state (kappa tau_max); LQR model: the '
-                        'saturated LQR\'s time into the hand-over box in the model. steps: '
+                        "saturated LQR's time into the hand-over box in the model. steps: "
                         'torque steps > 5 N m per 1 ms tick from the push to the recovery '
                         '(a run of one sign is one step); sw: planned switches of the '
                         'primitives followed; excess_max: worst steps - switches (target <= '

@@ -23,7 +23,7 @@ BOX = (0.02, 0.02, 0.1)
 
 
 def budget(kappa):
-    """The plan's LIPFM with ``kappa tau_max``."""
+    """Return the plan's LIPFM with ``kappa tau_max``."""
     return LipfmParams(PARAMS.mass, PARAMS.com_height, PARAMS.inertia, kappa * PARAMS.tau_max)
 
 
@@ -101,7 +101,7 @@ def test_the_deployed_budget_follows_the_paper_pushes(cls, state):
 
 
 def _episode(controller, headroom, push, steps=2500):
-    """The exact LIPFM closed through the detector and the Commander, ZOH per tick."""
+    """Run the exact LIPFM through the detector and the Commander (ZOH per tick)."""
     model = RobotModel()
     params = model.lipfm_params()
     q_hip, q_knee = standing_pose(model)
@@ -132,3 +132,26 @@ def test_the_commander_gives_a_handed_push_to_the_plain_lqr_without_re_entry():
     assert all(c.mode is Mode.STANDING for c in reflex)  # no primitive, no re-entry
     # The plain LQR (no orbit tail): the same torques as the LQR controller.
     assert [c.tau for c in reflex] == pytest.approx([c.tau for c in lqr], abs=1e-9)
+
+
+def test_the_box_hands_over_only_where_the_lqr_settles_soon():
+    # Inside the box |S| < 0.02, |theta| < 0.02, |theta_dot| < 0.1, but the LQR
+    # pulls the CoM back through the trunk: 0.86 s to the recovery test (a
+    # measured hand-over state of a trunk push on the SEA plant).
+    slow = (0.0096, -0.033, -0.0047, -0.0422)
+    assert lqr_settling_time(slow, PARAMS, GAIN, (0.01, 0.01, 0.05), step=0.001) > 0.5
+    settled = (0.0, 0.001, 0.001, 0.0)
+    for cls in (TrackingFollower, ReplanningFollower):
+        follower = cls(PARAMS, budget(0.85), GAIN, ClosedLoopConfig())
+        assert not follower.in_handover_box(slow)
+        assert follower.in_handover_box(settled)
+        box_only = cls(PARAMS, budget(0.85), GAIN, ClosedLoopConfig(handover_settle=0.0))
+        assert box_only.in_handover_box(slow) and box_only.in_handover_box(settled)
+        assert not follower.in_handover_box((0.0, 0.05, 0.0, 0.0))  # outside the box
+
+
+@pytest.mark.parametrize('box', [(0.01, 0.01), (0.01, 0.0, 0.05), (0.01, math.nan, 0.05),
+                                 [0.01, 0.01, 0.05]])
+def test_the_settle_box_is_checked(box):
+    with pytest.raises(ValueError, match='settle_box'):
+        ClosedLoopConfig(settle_box=box)

@@ -56,6 +56,12 @@ class ClosedLoopConfig:
     track_tail : float
         Tracking: after the nominal ends, keep tracking its free decay for up
         to this long [s] (0: start a residual stage instead).
+    handover_settle : float
+        The hand-over box also needs the LQR to bring the state into
+        ``settle_box`` within this time [s] in the model; 0: off.
+    settle_box : tuple of 3 float
+        ``|S|`` [m/s], ``|theta|`` [rad], ``|theta_dot|`` [rad/s]: a settled state
+        (inside the recovery test's 0.01, 0.01, 0.05: a margin for noise).
     lqr_handover : bool
         The hand-over rule: a push whose primitive is not shorter than the
         LQR's predicted time into the hand-over box (same model) goes to the
@@ -80,6 +86,8 @@ class ClosedLoopConfig:
     retrack_s: float = 0.08  # [m/s]
     retrack_theta: float = 0.15  # [rad]
     track_tail: float = 0.0  # [s]
+    handover_settle: float = 0.1  # [s]
+    settle_box: tuple = (0.006, 0.006, 0.04)
     lqr_handover: bool = True
 
     def __post_init__(self):
@@ -99,7 +107,7 @@ class ClosedLoopConfig:
                                  f'>= 0, got {self.tracking_q!r}')
             object.__setattr__(self, 'tracking_q', q)
         for name, value in self.__dict__.items():
-            if name in flags or name in ('max_stages', 'tracking_q'):
+            if name in flags or name in ('max_stages', 'tracking_q', 'settle_box'):
                 continue
             if (isinstance(value, bool) or not isinstance(value, (int, float))
                     or not math.isfinite(value) or value < 0.0):
@@ -110,6 +118,12 @@ class ClosedLoopConfig:
             if getattr(self, name) <= 0.0:
                 raise ValueError(f'ClosedLoopConfig.{name} must be > 0, '
                                  f'got {getattr(self, name)!r}')
+        box = self.settle_box
+        if not (isinstance(box, tuple) and len(box) == 3
+                and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                        and math.isfinite(v) and v > 0.0 for v in box)):
+            raise ValueError(f'ClosedLoopConfig.settle_box must be 3 finite bounds > 0, '
+                             f'got {box!r}')
         if self.reenter_s <= self.handover_s:
             raise ValueError(f'ClosedLoopConfig.reenter_s ({self.reenter_s!r}) must exceed '
                              f'handover_s ({self.handover_s!r}) for hysteresis')

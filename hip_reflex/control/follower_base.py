@@ -190,13 +190,24 @@ class _Follower:
         """
         Return whether ``s = (x, x_dot, theta, theta_dot)`` is inside the hand-over box.
 
-        ``|S|``, ``|theta|``, ``|theta_dot|`` below the box and the tail LQR
+        ``|S|``, ``|theta|``, ``|theta_dot|`` below the box, the tail LQR
         (on the deviation from the stable orbit, :func:`orbit_deviation`)
-        within the budget.
+        within the budget and, with ``handover_settle > 0``, the LQR predicted
+        (in the model, :func:`lqr_settling_time`) to bring ``s`` into
+        ``settle_box`` within ``handover_settle`` and keep it there for 0.5 s.
         """
         cfg = self._cfg
         offset = self._params.omega * s[0] + s[1]
-        return (abs(offset) < cfg.handover_s and abs(s[2]) < cfg.handover_theta
+        if not (abs(offset) < cfg.handover_s and abs(s[2]) < cfg.handover_theta
                 and abs(s[3]) < cfg.handover_theta_dot
                 and abs(self._lqr(orbit_deviation(s, self._params.omega)))
-                < self._plan_params.tau_max)
+                < self._plan_params.tau_max):
+            return False
+        if cfg.handover_settle <= 0.0:
+            return True
+        # The LQR must also finish soon: it restores a pitch or CoM residual
+        # through the trunk, which costs it most of a second from some states
+        # inside the box (docs/control.md).
+        return lqr_settling_time(s, self._params, self._gain, cfg.settle_box, step=0.002,
+                                 horizon=cfg.handover_settle + 0.5,
+                                 deadline=cfg.handover_settle) <= cfg.handover_settle
