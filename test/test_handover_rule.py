@@ -141,13 +141,15 @@ def test_the_box_hands_over_only_where_the_lqr_settles_soon():
     slow = (0.0096, -0.033, -0.0047, -0.0422)
     assert lqr_settling_time(slow, PARAMS, GAIN, (0.01, 0.01, 0.05), step=0.001) > 0.5
     settled = (0.0, 0.001, 0.001, 0.0)
-    for cls in (TrackingFollower, ReplanningFollower):
+    for cls in (TrackingFollower,):
         follower = cls(PARAMS, budget(0.85), GAIN, ClosedLoopConfig())
         assert not follower.in_handover_box(slow)
         assert follower.in_handover_box(settled)
         box_only = cls(PARAMS, budget(0.85), GAIN, ClosedLoopConfig(handover_settle=0.0))
         assert box_only.in_handover_box(slow) and box_only.in_handover_box(settled)
         assert not follower.in_handover_box((0.0, 0.05, 0.0, 0.0))  # outside the box
+    # The re-planning follower hands over by the box alone.
+    assert ReplanningFollower(PARAMS, budget(0.85), GAIN, ClosedLoopConfig()).in_handover_box(slow)
 
 
 @pytest.mark.parametrize('box', [(0.01, 0.01), (0.01, 0.0, 0.05), (0.01, math.nan, 0.05),

@@ -58,7 +58,8 @@ class ClosedLoopConfig:
         to this long [s] (0: start a residual stage instead).
     handover_settle : float
         The hand-over box also needs the LQR to bring the state into
-        ``settle_box`` within this time [s] in the model; 0: off.
+        ``settle_box`` within this time [s] in the model; 0: off (tracking
+        only: the re-planning follower hands over by the box alone).
     settle_box : tuple of 3 float
         ``|S|`` [m/s], ``|theta|`` [rad], ``|theta_dot|`` [rad/s]: a settled state
         (inside the recovery test's 0.01, 0.01, 0.05: a margin for noise).

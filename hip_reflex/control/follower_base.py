@@ -28,6 +28,9 @@ _GENTLE_LEVELS = (0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.85, 1.0)
 class _Follower:
     """Common part: plan parameters, limits, gain, hand-over box."""
 
+    #: Whether the hand-over box also asks the LQR to settle soon (``handover_settle``).
+    _settled_handover = True
+
     def __init__(self, params: LipfmParams, plan_params: LipfmParams, gain, config,
                  theta_max=None, mu=None):
         self._params = params
@@ -203,7 +206,7 @@ class _Follower:
                 and abs(self._lqr(orbit_deviation(s, self._params.omega)))
                 < self._plan_params.tau_max):
             return False
-        if cfg.handover_settle <= 0.0:
+        if cfg.handover_settle <= 0.0 or not self._settled_handover:
             return True
         # The LQR must also finish soon: it restores a pitch or CoM residual
         # through the trunk, which costs it most of a second from some states

@@ -37,6 +37,9 @@ class ReplanningFollower(_Follower):
     """
 
     _name = 'closed loop'
+    # Re-solving ever smaller remainders inside the box chattered (189 torque
+    # steps, no recovery on the SEA plant): the box alone ends its plan.
+    _settled_handover = False
 
     def start(self, now, state, stage=1, gentle=False):
         """
