@@ -32,6 +32,7 @@ setup(
             'lqr_fallback = hip_reflex.nodes.lqr_node:main',
             'sim_bridge = sim_bridge.node:main',
             'push_demo = hip_reflex.eval.demo:main',
+            'sweep = hip_reflex.eval.sweep_cli:main',
         ],
     },
 )
