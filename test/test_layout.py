@@ -82,7 +82,7 @@ def test_share_holds_package_xml_config_and_launch():
 
 def test_every_executable_is_installed_with_run_bit():
     scripts = console_scripts()
-    unknown = set(scripts) - EXECUTABLES - {'push_demo', 'identify_model'}
+    unknown = set(scripts) - EXECUTABLES - {'push_demo', 'identify_model', 'sweep'}
     assert not unknown, f'unknown executables: {sorted(unknown)}'
     for name in scripts:
         exe = PREFIX / 'lib' / 'hip_reflex' / name

@@ -21,6 +21,7 @@ import json
 from pathlib import Path
 import sys
 
+from hip_reflex.errors import InvalidInput
 from hip_reflex.eval.sweep_engine import run_sweep, sweep_client, SweepError
 from hip_reflex.eval.sweep_store import EPISODES_CSV, write_csv
 
@@ -138,7 +139,7 @@ def main(argv=None) -> int:
     try:
         with sweep_client(args.workers, args.address) as client:
             result, summary = commands[args.command](args, client)
-    except SweepError as exc:
+    except InvalidInput as exc:  # bad settings, or DIR holds another sweep
         print(f'sweep: {exc}', file=sys.stderr)
         return 2
     finish(args, result, summary)

@@ -1,0 +1,128 @@
+"""
+The sweep runner: same episodes whatever the workers, resume, crashes recorded, the executable.
+
+Small Monte Carlo sweeps (4 episodes of 2 controllers) on a local Dask
+cluster through :func:`hip_reflex.eval.sweep_cli.main`, no ROS.
+"""
+
+import csv
+from functools import partial
+import json
+import os
+import shutil
+import subprocess
+
+from hip_reflex.eval.faults import NO_FAULTS
+from hip_reflex.eval.sweep_cli import main
+from hip_reflex.eval.sweep_engine import probe_episode, run_sweep, sweep_client, SweepError
+from hip_reflex.eval.sweep_montecarlo import montecarlo_episode
+from hip_reflex.eval.sweep_store import (EPISODES_JSONL, EpisodeStore, flatten, SweepStoreError,
+                                         WALL_COLUMNS)
+import pytest
+
+ARGS = ['montecarlo', '--episodes', '2', '--seed', '3', '--limit', '0.2758',
+        '--fractions', '0.6', '--controllers', 'closed_loop,lqr_fixed', '--no-progress']
+
+
+def _table(directory):
+    """Return the rows of DIR/episodes.csv without the wall-clock columns."""
+    with open(directory / 'episodes.csv') as handle:
+        rows = list(csv.DictReader(handle))
+    return [{k: v for k, v in row.items() if k not in WALL_COLUMNS} for row in rows]
+
+
+def _summary(directory):
+    return json.loads((directory / 'summary.json').read_text())
+
+
+@pytest.fixture(scope='module')
+def two_workers(tmp_path_factory):
+    """The small sweep run on 2 workers."""
+    out = tmp_path_factory.mktemp('two') / 'sweep'
+    assert main(ARGS + ['--workers', '2', '--out', str(out)]) == 0
+    return out
+
+
+def test_two_workers_and_one_give_the_same_episodes(two_workers, tmp_path):
+    one = tmp_path / 'one'
+    assert main(ARGS + ['--workers', '1', '--out', str(one)]) == 0
+    rows = _table(two_workers)
+    assert [int(r['episode']) for r in rows] == [0, 1, 2, 3]
+    assert {'episode', 'recovered', 'recovery_time_s', 'error'} <= set(rows[0])
+    assert all(r['error'] == '' for r in rows)
+    assert _table(one) == rows
+    # Common random numbers: both controllers of a draw play the same fault draw.
+    assert rows[0]['fault_mass_scale'] == rows[1]['fault_mass_scale']
+    assert rows[0]['fault_mass_scale'] != rows[2]['fault_mass_scale']
+    assert _summary(one)['table'] == _summary(two_workers)['table']
+
+
+def test_a_rerun_computes_only_the_missing_episodes(two_workers, tmp_path):
+    out = tmp_path / 'resumed'
+    shutil.copytree(two_workers, out)
+    store = out / EPISODES_JSONL
+    lines = store.read_text().splitlines(keepends=True)
+    assert len(lines) == 4
+    # Interrupted: two episodes lost, the last line cut short mid-write.
+    store.write_text(lines[0] + lines[2] + lines[3][:25])
+    assert main(ARGS + ['--workers', '1', '--out', str(out)]) == 0
+    summary = _summary(out)
+    assert (summary['computed'], summary['skipped']) == (2, 2)
+    assert _table(out) == _table(two_workers)
+    # Nothing left to do: a third run computes nothing.
+    assert main(ARGS + ['--workers', '1', '--out', str(out)]) == 0
+    assert (_summary(out)['computed'], _summary(out)['skipped']) == (0, 4)
+
+
+def test_a_rerun_with_other_parameters_is_refused(two_workers, tmp_path):
+    out = tmp_path / 'other'
+    shutil.copytree(two_workers, out)
+    args = [a if a != '3' else '4' for a in ARGS]  # another seed
+    assert main(args + ['--workers', '1', '--out', str(out)]) == 2
+    with pytest.raises(SweepStoreError, match='seed'):
+        EpisodeStore(out, {**json.loads((out / 'sweep.json').read_text()), 'seed': 4})
+
+
+def test_a_crashing_episode_is_recorded_with_its_error(tmp_path):
+    nan = {'episode': 1, 'fraction': 0.5, 'size_index': 0, 'draw': 0,
+           'controller': 'closed_loop', 'x_dot0': float('nan'), 'seed': 0}
+    with sweep_client(workers=1) as client:
+        probes = run_sweep(client, probe_episode,
+                           [{'episode': i, 'fail': i == 2} for i in range(5)],
+                           tmp_path / 'probe', {'sweep': 'probe'}, progress=False)
+        crash = run_sweep(client, partial(montecarlo_episode, faults=NO_FAULTS), [nan],
+                          tmp_path / 'nan', {'sweep': 'nan'}, progress=False)
+    assert probes.errors == 1 and probes.computed == 5
+    assert [r.get('value') for r in probes.records] == [0, 1, None, 9, 16]
+    assert 'fails on purpose' in probes.records[2]['error']
+    assert crash.errors == 1
+    assert 'Push.dx_dot must be a finite number' in crash.records[0]['error']
+
+
+def test_specs_and_settings_are_checked(tmp_path):
+    with pytest.raises(SweepError, match='workers'):
+        with sweep_client(workers=0):
+            pass
+    with pytest.raises(SweepStoreError, match='episode'):
+        EpisodeStore(tmp_path, {}).append({'episode': 'one'})
+    assert flatten({'a': [1, 2], 'b': {'c': 3}}, 'f_') == {'f_a_0': 1, 'f_a_1': 2, 'f_b_c': 3}
+
+
+def test_the_sweep_executable_is_installed_and_answers_help():
+    from hip_reflex.eval.installed import executable
+    if not os.environ.get('HIP_REFLEX_REQUIRE_INSTALL'):
+        pytest.importorskip('ament_index_python')
+    try:
+        path = executable('sweep')
+    except (LookupError, OSError, ImportError, ValueError):
+        if os.environ.get('HIP_REFLEX_REQUIRE_INSTALL'):
+            raise
+        pytest.skip('no colcon install')
+    assert path.endswith('/lib/hip_reflex/sweep')
+    for sub in ([], ['montecarlo'], ['maps'], ['margin'], ['lqr']):
+        out = subprocess.run([path, *sub, '--help'], capture_output=True, text=True,
+                             timeout=60)
+        assert out.returncode == 0, out.stderr
+        assert 'usage: sweep' in out.stdout
+    assert '--episodes' in subprocess.run([path, 'montecarlo', '--help'], capture_output=True,
+                                          text=True, timeout=60).stdout
