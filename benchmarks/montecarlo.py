@@ -12,8 +12,8 @@ fixed-gain LQR identify the torque gains online, :mod:`hip_reflex.estimation.ada
 1. The *fault-free region* of the closed-loop reflex: the largest push
    ``x_dot0`` (through the CoM, ``x0 = 0``) it recovers without faults and
    without noise, by bisection (assumes the recovered set is an interval).
-2. Pushes of fractions of that limit; per push size ``n`` fault draws, each
-   seeded ``seed + 1000 * size_index + episode`` and played by every
+2. Pushes of fractions of that limit; per push size ``i`` ``n`` fault draws
+   ``k``, each seeded ``default_rng([seed, i, k])`` and played by every
    controller with the same draw and noise (common random numbers).
 3. Per push size and controller: recovery rate (recovery test on the
    ground truth) with its Wilson 95 % interval
@@ -22,7 +22,11 @@ fixed-gain LQR identify the torque gains online, :mod:`hip_reflex.estimation.ada
    the push, the sensing delay added back).
 
 Writes the markdown tables (``--markdown PATH``, for docs/robustness.md) and
-JSON (``--json PATH``).  At most 2 worker processes.
+JSON (``--json PATH``).  The episodes, seeds and statistics are
+:mod:`hip_reflex.eval.sweep_montecarlo`, run as a sweep on a local Dask
+cluster (:mod:`hip_reflex.eval.sweep_engine`; ``--out DIR`` keeps the
+per-episode store, so a rerun resumes; ``sweep montecarlo`` is the same
+sweep as an installed executable).
 
     PYTHONPATH=. .venv/bin/python benchmarks/montecarlo.py [--quick] [--n 40] \
         [--json out.json] [--markdown tables.md]
@@ -30,27 +34,21 @@ JSON (``--json PATH``).  At most 2 worker processes.
 
 import argparse
 from dataclasses import replace
+from functools import partial
 import json
 import math
-import multiprocessing
+from pathlib import Path
+import tempfile
 import time
 
-from hip_reflex.estimation.adaptation import AdaptationConfig
-from hip_reflex.eval.evaluation import controller_config, Push, run_episode
-from hip_reflex.eval.faults import FaultConfig, FaultyPlant, NO_FAULTS
+from hip_reflex.eval import sweep_montecarlo as mc
+from hip_reflex.eval.faults import FaultConfig, NO_FAULTS
+from hip_reflex.eval.sweep_engine import run_sweep, sweep_client
+from hip_reflex.eval.sweep_montecarlo import CONTROLLERS, FRACTIONS, LABELS, wilson
 from machine import cpu_model
 import numpy as np
-from scipy.stats import binomtest
 
 
-CONTROLLERS = ('closed_loop', 'open_loop', 'lqr', 'lqr_fixed', 'pratt')
-LABELS = {'closed_loop': 'closed-loop reflex', 'open_loop': 'open-loop primitive + LQR',
-          'lqr': 'tuned LQR, adaptive', 'lqr_fixed': 'tuned LQR, fixed gain',
-          'pratt': 'Pratt + LQR', 'closed_loop_fixed': 'closed-loop reflex, no adaptation'}
-#: Controller keys that are not ``CommanderConfig.controller`` values: (controller, changes).
-VARIANTS = {'lqr_fixed': ('lqr', {'adaptation': AdaptationConfig(enabled=False)}),
-            'closed_loop_fixed': ('closed_loop', {'adaptation': AdaptationConfig(enabled=False)})}
-FRACTIONS = (0.25, 0.5, 0.65, 0.8, 0.9, 1.0)
 #: One fault group at a time (the others off), for ``--breakdown``.
 GROUPS = {
     'IMU noise': {'pitch_noise': 0.001, 'gyro_noise': 0.01, 'accel_noise': 0.05},
@@ -64,68 +62,58 @@ GROUPS = {
     'SEA stiffness +-30 %': {'stiffness_error': 0.3},
 }
 BREAKDOWN_CONTROLLERS = ('closed_loop', 'lqr', 'lqr_fixed')
-DURATION = 4.0  # [s]
-HOLD = 0.5  # [s] recovered for this long ends the episode
 
 
-def config_of(key):
-    """Return the CommanderConfig of a controller key (:data:`LABELS`)."""
-    controller, changes = VARIANTS.get(key, (key, {}))
-    return controller_config(controller, **changes)
+def fault_free_limit(client, directory, controller='closed_loop', iterations=7):
+    """Bisection on ``x_dot0`` [m/s]: the largest push recovered without faults (one task)."""
+    spec = {'episode': 0, 'controller': controller, 'iterations': iterations}
+    done = run_sweep(client, mc.limit_episode, [spec], directory,
+                     {'sweep': 'fault_free_limit', **spec}, description='fault-free limit')
+    if done.errors:
+        raise SystemExit(f'fault-free bisection failed: {done.records[0]["error"]}')
+    return done.records[0]['limit']
 
 
-def episode(controller, x_dot, seed, faults):
-    """Return ``(recovered, fallen, recovery_time, draw)`` of one faulty episode."""
-    with FaultyPlant(faults, np.random.default_rng(seed)) as plant:
-        r = run_episode(config_of(controller), Push(dx_dot=x_dot),
-                        duration=DURATION, seed=None, plant=plant, record=False,
-                        stop_on_recovery=HOLD)
-        t = None if r.recovery_time is None else r.recovery_time + plant.delay
-        return r.recovered, r.fallen, t, plant.draw.as_dict()
+def sweep(client, directory, limit, fractions, n, seed, faults, controllers=CONTROLLERS):
+    """Run the Monte Carlo episodes; return ``{(i, k): {controller: record}}`` and the result."""
+    specs = mc.montecarlo_specs(limit, n, seed, fractions, controllers)
+    params = mc.parameters_of(limit, n, seed, fractions, controllers, faults)
+    result = run_sweep(client, partial(mc.montecarlo_episode, faults=faults), specs,
+                       directory, params, description='montecarlo')
+    runs = {}
+    for r in result.records:
+        runs.setdefault((r['size_index'], r['draw']), {})[r['controller']] = r
+    return runs, result
 
 
-def fault_free_limit(controller='closed_loop', iterations=7):
-    """Bisection on ``x_dot0`` [m/s]: the largest push recovered without faults."""
-    from hip_reflex.control.control_defaults import IDENTIFIED
-    lo, hi = 0.0, IDENTIFIED.phi
-    for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        ok = episode(controller, mid, 0, NO_FAULTS)[0]
-        lo, hi = (mid, hi) if ok else (lo, mid)
-    return lo
+def _draw(record):
+    """The fault draw of a record as :meth:`FaultDraw.as_dict` gives it (gyro_bias a list)."""
+    draw = {k[len('fault_'):]: v for k, v in record.items() if k.startswith('fault_')}
+    draw['gyro_bias'] = [draw.pop(f'gyro_bias_{a}', None) for a in range(3)]
+    return draw
 
 
-def _job(job):
-    i, k, x_dot, seed, faults = job
-    out = {}
-    for controller in CONTROLLERS:
-        out[controller] = episode(controller, x_dot, seed, faults)
-    return i, k, seed, out
+def _legacy(record):
+    """``[recovered, fallen, recovery time, draw]`` of a record (the JSON's ``draws``)."""
+    return [bool(record.get('recovered')), bool(record.get('fallen')),
+            record.get('recovery_time_s'), _draw(record)]
 
 
-def _group_job(job):
-    g, k, x_dot, seed = job
-    faults = replace(NO_FAULTS, **GROUPS[g])
-    return g, k, {c: episode(c, x_dot, seed, faults) for c in BREAKDOWN_CONTROLLERS}
-
-
-def breakdown(limit, fraction, n, seed, workers):
+def breakdown(client, directory, limit, fraction, n, seed):
     """Each fault group alone at one push size: rows per group and controller."""
-    jobs = [(g, k, fraction * limit, seed + k) for g in GROUPS for k in range(n)]
-    results = {}
-    with multiprocessing.Pool(workers) as pool:
-        for g, k, res in pool.imap_unordered(_group_job, jobs):
-            results[(g, k)] = res
     rows = []
-    for g in GROUPS:
+    for g_index, (g, changes) in enumerate(GROUPS.items()):
+        faults = replace(NO_FAULTS, **changes)
+        runs, _ = sweep(client, Path(directory) / f'group{g_index}', limit, (fraction,), n,
+                        seed, faults, BREAKDOWN_CONTROLLERS)
         for c in BREAKDOWN_CONTROLLERS:
-            runs = [results[(g, k)][c] for k in range(n)]
-            ok = sum(bool(r[0]) for r in runs)
+            group = [runs[(0, k)][c] for k in range(n)]
+            ok = sum(bool(r.get('recovered')) for r in group)
             low, high = wilson(ok, n)
-            times = [r[2] for r in runs if r[0]]
+            times = [r['recovery_time_s'] for r in group if r.get('recovered')]
             rows.append({'faults': g, 'controller': c, 'recovered': ok, 'n': n,
                          'rate': ok / n, 'ci_low': low, 'ci_high': high,
-                         'falls': sum(bool(r[1]) for r in runs),
+                         'falls': sum(bool(r.get('fallen')) for r in group),
                          'median_time': float(np.median(times)) if times else None})
     return rows
 
@@ -186,58 +174,18 @@ def median_ci(times, seed=0):
     return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
-def wilson(successes, n):
-    """Return the Wilson 95 % interval of a binomial proportion."""
-    ci = binomtest(successes, n).proportion_ci(confidence_level=0.95, method='wilson')
-    return float(ci.low), float(ci.high)
-
-
-def summarise(results, fractions, limit, n):
-    """Per push size and controller: rate, interval, falls, recovery time percentiles."""
-    table = []
-    for i, fraction in enumerate(fractions):
-        for controller in CONTROLLERS:
-            runs = [results[(i, k)][controller] for k in range(n)]
-            ok = sum(bool(r[0]) for r in runs)
-            times = [r[2] for r in runs if r[0]]
-            low, high = wilson(ok, n)
-            table.append({
-                'fraction': fraction, 'x_dot0': fraction * limit, 'controller': controller,
-                'recovered': ok, 'n': n, 'rate': ok / n, 'ci_low': low, 'ci_high': high,
-                'falls': sum(bool(r[1]) for r in runs),
-                'median_time': float(np.median(times)) if times else None,
-                'median_time_ci': median_ci(times),
-                'p90_time': float(np.percentile(times, 90)) if times else None})
+def summarise(draws, fractions, limit):
+    """The package's table (:func:`hip_reflex.eval.sweep_montecarlo.summarise`) with median CIs."""
+    records = [{'fraction': fractions[int(key.split(',')[0])], 'controller': c,
+                'x_dot0': fractions[int(key.split(',')[0])] * limit, 'recovered': v[0],
+                'fallen': v[1], 'recovery_time_s': v[2]}
+               for key, runs in draws.items() for c, v in runs.items()]
+    table = mc.summarise(records)
+    for row in table:
+        times = [r['recovery_time_s'] for r in records if r['recovered']
+                 and r['fraction'] == row['fraction'] and r['controller'] == row['controller']]
+        row['median_time_ci'] = median_ci(times)
     return table
-
-
-def targets(table):
-    """Check the robustness targets; return a list of {target, met, detail}."""
-    rows = {(r['fraction'], r['controller']): r for r in table}
-    fractions = sorted({r['fraction'] for r in table})
-    out = []
-    for bound, rate in ((0.5, 0.99), (0.8, 0.90)):
-        sel = [rows[(f, 'closed_loop')] for f in fractions if f <= bound + 1e-9]
-        ok = sum(r['recovered'] for r in sel)
-        n = sum(r['n'] for r in sel)
-        low, high = wilson(ok, n)
-        out.append({'target': f'closed-loop reflex recovers >= {rate:.0%} of pushes up to '
-                              f'{bound:.0%} of its fault-free region',
-                    'met': ok / n >= rate,
-                    'detail': f'{ok}/{n} = {ok / n:.3f} (95 % CI {low:.3f}-{high:.3f}); the '
-                              f'interval lower bound '
-                              f'{"meets" if low >= rate else "does not meet"} it'})
-    for baseline in ('lqr_fixed', 'lqr'):
-        worse = [f for f in fractions if rows[(f, 'closed_loop')]['recovered']
-                 < rows[(f, baseline)]['recovered']]
-        out.append({'target': f'closed-loop reflex never recovers fewer pushes than the '
-                              f'{LABELS[baseline]}',
-                    'met': not worse,
-                    'detail': 'fewer at fractions ' + ', '.join(
-                        f'{f:.2f} ({rows[(f, "closed_loop")]["recovered"]} vs '
-                        f'{rows[(f, baseline)]["recovered"]})' for f in worse)
-                    if worse else 'at no push size'})
-    return out
 
 
 def markdown(out):
@@ -259,12 +207,17 @@ def markdown(out):
                      f'{r["ci_high"]:.3f}] | {r["falls"]} | {times} |')
     lines += ['', 'Recovery rate (all push sizes) by fault size, split at its median:', '',
               '| fault | split at | controller | below | at or above |', '|---|---|---|---|---|']
-    for r in sensitivity(out['draws']):
+    present = [c for c in ('closed_loop', 'lqr', 'lqr_fixed')
+               if all(c in runs for runs in out['draws'].values())]
+    for r in sensitivity(out['draws'], present) if present else []:
         lines.append(f'| {r["fault"]} | {r["split"]:.3g} | {LABELS[r["controller"]]} '
                      f'| {r["small"]} | {r["large"]} |')
-    lines += ['', '| target | met | detail |', '|---|---|---|']
+    lines += ['', '| target | met | 95 % CI lower bound meets it | detail |',
+              '|---|---|---|---|']
     for t in out['targets']:
-        lines.append(f'| {t["target"]} | {"yes" if t["met"] else "NO"} | {t["detail"]} |')
+        low = {None: '-', True: 'yes', False: 'NO'}[t.get('ci_low_met')]
+        lines.append(f'| {t["target"]} | {"yes" if t["met"] else "NO"} | {low} '
+                     f'| {t["detail"]} |')
     return '\n'.join(lines) + '\n'
 
 
@@ -285,9 +238,15 @@ def main():
     parser.add_argument('--n', type=int, default=40, help='fault draws per push size')
     parser.add_argument('--quick', action='store_true', help='6 draws per push size')
     parser.add_argument('--seed', type=int, default=8000, help='base seed')
-    parser.add_argument('--workers', type=int, default=2, choices=(1, 2))
+    parser.add_argument('--workers', type=int, default=2, help='local cluster processes')
+    parser.add_argument('--address', default=None, help='a running Dask scheduler instead')
+    parser.add_argument('--out', default=None,
+                        help='sweep directory, kept for a resume (default: a temporary one)')
     parser.add_argument('--limit', type=float, default=None,
                         help='fault-free limit x_dot0 [m/s] (default: bisection)')
+    parser.add_argument('--fractions', default=','.join(str(f) for f in FRACTIONS),
+                        help='push sizes as fractions of the limit, comma-separated')
+    parser.add_argument('--controllers', default=','.join(CONTROLLERS))
     parser.add_argument('--breakdown', type=float, default=None, metavar='FRACTION',
                         help='instead: each fault group alone at this fraction of the limit')
     parser.add_argument('--no-model-error', action='store_true',
@@ -301,48 +260,48 @@ def main():
     if args.rerender:
         with open(args.rerender) as handle:
             out = json.load(handle)
-        out['table'] = summarise(
-            {tuple(int(v) for v in key.split(',')): r for key, r in out['draws'].items()},
-            out['fractions'], out['limit'], out['n'])
-        out['targets'] = targets(out['table'])
+        out['table'] = summarise(out['draws'], out['fractions'], out['limit'])
+        out['targets'] = mc.targets(out['table'])
         write_outputs(args, markdown(out))
         return
     n = 6 if args.quick else args.n
+    fractions = tuple(float(f) for f in args.fractions.split(','))
+    controllers = tuple(args.controllers.split(','))
     start = time.time()
     from hip_reflex.control.control_defaults import IDENTIFIED
-    limit = fault_free_limit() if args.limit is None else args.limit
-    print(f'fault-free limit of the closed-loop reflex: x_dot0 = {limit:.4f} m/s', flush=True)
-    if args.breakdown is not None:
-        rows = breakdown(limit, args.breakdown, n, args.seed, args.workers)
-        write_outputs(args, breakdown_markdown(rows, limit, args.breakdown, args.seed),
-                      {'title': 'Robustness Monte Carlo: one fault group at a time',
-                       'cpu': cpu_model(), 'limit': limit, 'fraction': args.breakdown,
-                       'n': n, 'seed': args.seed, 'seconds': time.time() - start,
-                       'table': rows})
-        return
-    faults = FaultConfig()
-    if args.no_model_error:
-        faults = replace(faults, mass_error=0.0, inertia_error=0.0, com_height_error=0.0)
-    jobs = [(i, k, f * limit, args.seed + 1000 * i + k, faults)
-            for i, f in enumerate(FRACTIONS) for k in range(n)]
-    results = {}
-    with multiprocessing.Pool(args.workers) as pool:
-        for i, k, seed, res in pool.imap_unordered(_job, jobs):
-            results[(i, k)] = res
-            done = len(results)
-            if done % 10 == 0:
-                print(f'{done}/{len(jobs)} draws, {time.time() - start:.0f} s', flush=True)
-    table = summarise(results, FRACTIONS, limit, n)
+    with tempfile.TemporaryDirectory() as tmp, \
+            sweep_client(args.workers, args.address) as client:
+        directory = Path(args.out or tmp)
+        limit = (fault_free_limit(client, directory / 'limit') if args.limit is None
+                 else args.limit)
+        print(f'fault-free limit of the closed-loop reflex: x_dot0 = {limit:.4f} m/s',
+              flush=True)
+        if args.breakdown is not None:
+            rows = breakdown(client, directory / 'breakdown', limit, args.breakdown, n,
+                             args.seed)
+            write_outputs(args, breakdown_markdown(rows, limit, args.breakdown, args.seed),
+                          {'title': 'Robustness Monte Carlo: one fault group at a time',
+                           'cpu': cpu_model(), 'limit': limit, 'fraction': args.breakdown,
+                           'n': n, 'seed': args.seed, 'seconds': time.time() - start,
+                           'table': rows})
+            return
+        faults = FaultConfig()
+        if args.no_model_error:
+            faults = replace(faults, mass_error=0.0, inertia_error=0.0, com_height_error=0.0)
+        runs, result = sweep(client, directory, limit, fractions, n, args.seed, faults,
+                             controllers)
+    draws = {f'{i},{k}': {c: _legacy(r) for c, r in by_controller.items()}
+             for (i, k), by_controller in sorted(runs.items())}
+    table = summarise(draws, fractions, limit)
     out = {'title': 'Robustness Monte Carlo (faults and model error, SEA biped, no ROS)',
            'cpu': cpu_model(), 'phi': IDENTIFIED.phi, 'limit': limit, 'n': n,
-           'seeds': f'{args.seed} + 1000 i + k (i push size 0-{len(FRACTIONS) - 1}, '
+           'seeds': f'default_rng([{args.seed}, i, k]) (i push size 0-{len(fractions) - 1}, '
                     f'k draw 0-{n - 1})',
            'faults': faults.__dict__ | {'delay_ticks': list(faults.delay_ticks)},
-           'fractions': list(FRACTIONS), 'episodes': len(jobs) * len(CONTROLLERS),
-           'seconds': time.time() - start, 'table': table,
-           'draws': {f'{i},{k}': {c: list(v) for c, v in r.items()}
-                     for (i, k), r in sorted(results.items())}}
-    out['targets'] = targets(table)
+           'fractions': list(fractions), 'episodes': len(result.records),
+           'errors': result.errors, 'seconds': time.time() - start, 'table': table,
+           'draws': draws}
+    out['targets'] = mc.targets(table)
     write_outputs(args, markdown(out), out, default=lambda v: None if v is None else str(v))
     if not all(math.isfinite(r['rate']) for r in table):  # pragma: no cover - defensive
         raise SystemExit('non-finite rate')

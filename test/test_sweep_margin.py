@@ -1,22 +1,11 @@
-"""Tests of the pure helpers of ``benchmarks/bench_capture_margin.py`` (no SEA episodes)."""
-
-import importlib.util
-from pathlib import Path
-import sys
+"""The model limit and the bisection of :mod:`hip_reflex.eval.sweep_margin` (no SEA episodes)."""
 
 from hip_reflex.control.control_defaults import IDENTIFIED
 from hip_reflex.errors import UnrecoverableDisturbance
+from hip_reflex.eval import sweep_margin as bench
 from hip_reflex.planning.solver import solve_primitive
 from hypothesis import given, settings, strategies as st
 import pytest
-
-_BENCH = Path(__file__).resolve().parents[1] / 'benchmarks'
-if str(_BENCH) not in sys.path:
-    sys.path.insert(0, str(_BENCH))  # the benchmark imports bench_recovery's cpu_name
-_SPEC = importlib.util.spec_from_file_location('bench_capture_margin',
-                                               _BENCH / 'bench_capture_margin.py')
-bench = importlib.util.module_from_spec(_SPEC)
-_SPEC.loader.exec_module(bench)
 
 
 @settings(max_examples=50, deadline=None)
