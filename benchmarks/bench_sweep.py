@@ -65,18 +65,22 @@ def main():
     parser.add_argument('--probes', type=int, default=400, help='trivial episodes per run')
     parser.add_argument('--json', default=None)
     args = parser.parse_args()
+    load_before = os.getloadavg()[0]
     rows = [measure(w, args.probes, args.episodes) for w in (1, 2)]
+    load_after = os.getloadavg()[0]
     speedup = rows[1]['mc_episodes_per_s'] / rows[0]['mc_episodes_per_s']
     for r in rows:
         print(f'{r["workers"]} workers: start-up {r["startup_s"]:.1f} s; overhead '
               f'{r["overhead_ms_per_episode"]:.2f} ms/episode; {r["mc_episodes"]} Monte Carlo '
               f'episodes in {r["mc_wall_s"]:.1f} s ({r["mc_episodes_per_s"]:.2f}/s, '
               f'{r["mc_mean_episode_s"]:.2f} s each)')
-    print(f'speed-up of 2 workers over 1: {speedup:.2f}')
+    print(f'speed-up of 2 workers over 1: {speedup:.2f} (1-min load average {load_before:.1f} '
+          f'before, {load_after:.1f} after: other processes share the cores)')
     if args.json:
         out = {'title': 'Sweep engine: 1 vs 2 workers, overhead per episode',
                'command': 'PYTHONPATH=. .venv/bin/python benchmarks/bench_sweep.py',
                'cpu': cpu_model(), 'cores': os.cpu_count(), 'speedup_2_over_1': speedup,
+               'load_average_1min_before': load_before, 'load_average_1min_after': load_after,
                'table': rows,
                'notes': 'Local Dask cluster, one thread per worker process. Overhead: trivial '
                         'episodes (submit, run, return, store append). Monte Carlo: closed-loop '

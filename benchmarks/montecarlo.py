@@ -87,7 +87,7 @@ def sweep(client, directory, limit, fractions, n, seed, faults, controllers=CONT
 
 
 def _draw(record):
-    """The fault draw of a record as :meth:`FaultDraw.as_dict` gives it (gyro_bias a list)."""
+    """Return the fault draw of a record as :meth:`FaultDraw.as_dict` gives it."""
     draw = {k[len('fault_'):]: v for k, v in record.items() if k.startswith('fault_')}
     draw['gyro_bias'] = [draw.pop(f'gyro_bias_{a}', None) for a in range(3)]
     return draw
@@ -175,7 +175,7 @@ def median_ci(times, seed=0):
 
 
 def summarise(draws, fractions, limit):
-    """The package's table (:func:`hip_reflex.eval.sweep_montecarlo.summarise`) with median CIs."""
+    """Return the package's table (:func:`sweep_montecarlo.summarise`) with median CIs."""
     records = [{'fraction': fractions[int(key.split(',')[0])], 'controller': c,
                 'x_dot0': fractions[int(key.split(',')[0])] * limit, 'recovered': v[0],
                 'fallen': v[1], 'recovery_time_s': v[2]}

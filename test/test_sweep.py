@@ -37,7 +37,7 @@ def _summary(directory):
 
 @pytest.fixture(scope='module')
 def two_workers(tmp_path_factory):
-    """The small sweep run on 2 workers."""
+    """Run the small sweep on 2 workers."""
     out = tmp_path_factory.mktemp('two') / 'sweep'
     assert main(ARGS + ['--workers', '2', '--out', str(out)]) == 0
     return out
@@ -119,7 +119,7 @@ def test_the_sweep_executable_is_installed_and_answers_help():
             raise
         pytest.skip('no colcon install')
     assert path.endswith('/lib/hip_reflex/sweep')
-    for sub in ([], ['montecarlo'], ['maps'], ['margin'], ['lqr']):
+    for sub in ([], ['montecarlo'], ['maps'], ['margin'], ['lqr'], ['size']):
         out = subprocess.run([path, *sub, '--help'], capture_output=True, text=True,
                              timeout=60)
         assert out.returncode == 0, out.stderr

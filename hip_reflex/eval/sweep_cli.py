@@ -64,9 +64,9 @@ def _common(sub, episodes_help=None, episodes_default=None):
 
 
 def _modules():
-    """The modules of the other sub-commands (each has ``add_arguments`` and ``COMMANDS``)."""
-    from hip_reflex.eval import sweep_capture, sweep_lqr, sweep_margin
-    return sweep_capture, sweep_margin, sweep_lqr
+    """Return the modules of the other sub-commands (``add_arguments``, ``COMMANDS``)."""
+    from hip_reflex.eval import sweep_capture, sweep_lqr, sweep_margin, sweep_size
+    return sweep_capture, sweep_margin, sweep_lqr, sweep_size
 
 
 def parser() -> argparse.ArgumentParser:

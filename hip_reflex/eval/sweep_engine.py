@@ -113,7 +113,7 @@ def _run_one(episode: Callable[[dict], dict], spec: dict) -> dict:
 
 def probe_episode(spec: dict) -> dict:
     """
-    A trivial episode for measuring the engine's overhead: ``{'value': episode ** 2}``.
+    Return ``{'value': episode ** 2}``: a trivial episode, for the engine's overhead.
 
     Raises :class:`SweepError` if ``spec['fail']`` is true (a crashing episode).
     """
@@ -180,31 +180,33 @@ def run_sweep(client, episode: Callable[[dict], dict], specs: Iterable[dict], di
     submitted = {}
 
     def submit(count):
-        for spec in pending:
-            future = client.submit(_run_one, episode, spec, pure=False,
-                                   key=f'{description}-{spec["episode"]}-{os.getpid()}')
-            submitted[future.key] = spec
-            queue.add(future)
-            count -= 1
-            if count <= 0:
-                return
+        batch = [spec for _, spec in zip(range(count), pending)]
+        if batch:  # one message to the scheduler for the whole batch
+            futures = client.map(_run_one, [episode] * len(batch), batch, pure=False,
+                                 key=[f'{description}-{s["episode"]}-{os.getpid()}-{start}'
+                                      for s in batch])
+            for future, spec in zip(futures, batch):
+                submitted[future.key] = spec
+            queue.update(futures)
 
     submit(in_flight)
     computed = 0
     with tqdm(total=len(specs), initial=len(specs) - len(todo), desc=description,
-              unit='episode', disable=not progress, file=sys.stderr, smoothing=0.05) as bar:
+              unit='episode', disable=not progress, file=sys.stderr, smoothing=0.05) as bar, \
+            store.appender() as append:
         for future in queue:
             spec = submitted.pop(future.key)
             try:
                 record = future.result()
             except Exception as exc:  # the worker died (e.g. a segfault): record it
                 record = {**spec, 'error': f'{type(exc).__name__}: {exc}', 'wall_s': None}
-            store.append(record)
+            append(record)
             done[record['episode']] = record
             computed += 1
             bar.update(1)
             future.release()
-            submit(1)
+            if len(submitted) <= in_flight // 2:
+                submit(in_flight - len(submitted))
     records = [done[i] for i in sorted(wanted)]
     return SweepResult(records=records, computed=computed, skipped=len(specs) - len(todo),
                        errors=sum(bool(r.get('error')) for r in records),

@@ -104,35 +104,39 @@ def model_feasible(push, size, params=IDENTIFIED, theta_max=THETA_MAX):
     return True
 
 
-def model_limit(push, params=IDENTIFIED, theta_max=THETA_MAX, rel_tol=1e-9):
+def model_limit(push, params=IDENTIFIED, theta_max=THETA_MAX, rel_tol=1e-9, sign=1.0):
     """
     Largest push ``x_dot0`` [m/s] or ``theta_dot0`` [rad/s] the model recovers in ``theta_max``.
 
-    Bisection on :func:`model_feasible`; the upper end of the bracket is
-    ``Phi`` for ``x_dot`` (paper Eq. 13: ``|S0| < Phi``) and is doubled from
-    1 rad/s for ``theta_dot`` until infeasible.
+    Bisection on :func:`model_feasible` for pushes ``sign * v``, ``v >= 0``
+    (``sign = -1``: the backward push; the limit is returned as a magnitude);
+    the upper end of the bracket is ``Phi`` for ``x_dot`` (paper Eq. 13:
+    ``|S0| < Phi``) and is doubled from 1 rad/s for ``theta_dot`` until
+    infeasible.
     """
+    if sign not in (1.0, -1.0):
+        raise SweepError(f'sign must be 1.0 or -1.0, got {sign!r}')
     if push == 'x_dot':
         hi = params.phi
     else:
         hi = 1.0
         for _ in range(60):
-            if not model_feasible(push, hi, params, theta_max):
+            if not model_feasible(push, sign * hi, params, theta_max):
                 break
             hi *= 2.0
         else:
             raise SweepError(f'no trunk push up to {hi:g} rad/s exceeds theta_max={theta_max!r}')
     iterations = max(1, math.ceil(-math.log2(rel_tol)))
-    return bisect_largest(lambda v: model_feasible(push, v, params, theta_max), 0.0, hi,
+    return bisect_largest(lambda v: model_feasible(push, sign * v, params, theta_max), 0.0, hi,
                           iterations)
 
 
-def recovers(config, push, size, plant):
+def recovers(config, push, size, plant, params=IDENTIFIED, model=None):
     """Return whether one noise-free episode of the push of ``size`` recovers."""
     x, x_dot, theta, theta_dot = push_state(push, size)
     r = run_episode(config, Push(dx=x, dx_dot=x_dot, pitch=theta, dtheta_dot=theta_dot),
                     duration=DURATION, seed=None, plant=plant, record=False,
-                    stop_on_recovery=HOLD)
+                    stop_on_recovery=HOLD, params=params, model=model)
     return bool(r.recovered)
 
 

@@ -96,7 +96,7 @@ def montecarlo_episode(spec: dict, faults: FaultConfig) -> dict:
 
 
 def limit_episode(spec: dict) -> dict:
-    """Bisection on ``x_dot0`` [m/s]: the largest push ``spec['controller']`` recovers without faults."""
+    """Return the largest push ``x_dot0`` [m/s] recovered without faults (bisection)."""
     from hip_reflex.control.control_defaults import IDENTIFIED
     lo, hi = 0.0, IDENTIFIED.phi
     for _ in range(spec['iterations']):

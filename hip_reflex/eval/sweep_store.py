@@ -21,6 +21,7 @@ the wall-clock columns :data:`WALL_COLUMNS`, the only ones that may differ
 between two runs of the same sweep.
 """
 
+from contextlib import contextmanager
 import csv
 import json
 import math
@@ -123,17 +124,30 @@ class EpisodeStore:
 
     def append(self, record: dict) -> None:
         """Append one finished episode's record and flush it to the file."""
-        if not (isinstance(record, dict) and isinstance(record.get('episode'), int)):
-            raise SweepStoreError(f'a record needs an int "episode", got {record!r}')
-        text = json.dumps(record, sort_keys=True)
+        with self.appender() as append:
+            append(record)
+
+    @contextmanager
+    def appender(self):
+        """
+        Yield a function that appends one record and flushes it (the file stays open).
+
+        A last line cut short by an interruption is ended with a newline first.
+        """
         with open(self.path, 'a+') as handle:
             handle.seek(0, 2)
             if handle.tell() > 0:
                 handle.seek(handle.tell() - 1)
                 if handle.read(1) != '\n':
-                    handle.write('\n')  # end a line cut short by an interruption
-            handle.write(text + '\n')
-            handle.flush()
+                    handle.write('\n')
+
+            def append(record):
+                if not (isinstance(record, dict) and isinstance(record.get('episode'), int)):
+                    raise SweepStoreError(f'a record needs an int "episode", got {record!r}')
+                handle.write(json.dumps(record, sort_keys=True) + '\n')
+                handle.flush()
+
+            yield append
 
 
 def _cell(value):
