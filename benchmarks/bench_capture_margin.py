@@ -62,7 +62,7 @@ def main():
                'iterations': iterations, 'phi': phi, 'model_limit_x_dot0': limits['x_dot'],
                'model_limit_theta_dot0': limits['theta_dot'], 'theta_max': s['theta_max'],
                'wall_s': result.wall_s, 'table': s['table'],
-               'notes': 'No sensor noise; one plant per worker, reset per episode; '
+               'notes': 'No sensor noise; one plant per search, reset per episode; '
                         'bisection from 0 to Phi (x_dot0) and to '
                         f'{TRUNK_BRACKET} x the model limit (theta_dot0).'}
         with open(args.json, 'w') as handle:

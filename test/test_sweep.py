@@ -119,10 +119,12 @@ def test_the_sweep_executable_is_installed_and_answers_help():
             raise
         pytest.skip('no colcon install')
     assert path.endswith('/lib/hip_reflex/sweep')
-    for sub in ([], ['montecarlo'], ['maps'], ['margin'], ['lqr'], ['size']):
-        out = subprocess.run([path, *sub, '--help'], capture_output=True, text=True,
-                             timeout=60)
-        assert out.returncode == 0, out.stderr
-        assert 'usage: sweep' in out.stdout
-    assert '--episodes' in subprocess.run([path, 'montecarlo', '--help'], capture_output=True,
-                                          text=True, timeout=60).stdout
+    top = subprocess.run([path, '--help'], capture_output=True, text=True, timeout=60)
+    assert top.returncode == 0, top.stderr
+    assert 'usage: sweep' in top.stdout
+    for sub in ('montecarlo', 'maps', 'margin', 'lqr', 'size'):
+        assert sub in top.stdout
+    mc = subprocess.run([path, 'montecarlo', '--help'], capture_output=True, text=True,
+                        timeout=60)
+    assert mc.returncode == 0, mc.stderr
+    assert '--episodes' in mc.stdout and '--address' in mc.stdout

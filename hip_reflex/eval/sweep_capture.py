@@ -19,7 +19,7 @@ fall.  Areas are the recovered fraction of the grid times the plane's extent.
 from hip_reflex.control.control_defaults import IDENTIFIED, THETA_MAX
 from hip_reflex.errors import UnrecoverableDisturbance
 from hip_reflex.eval.evaluation import controller_config, Push, run_episode
-from hip_reflex.eval.sweep_margin import cached_plant
+from hip_reflex.eval.sweep_margin import task_plant
 from hip_reflex.planning.solver import solve_primitive
 import numpy as np
 
@@ -67,10 +67,11 @@ def model_grid(plane, n, params=IDENTIFIED, theta_max=THETA_MAX, extent=None):
 def map_episode(spec: dict) -> dict:
     """One grid point of a map on the SEA biped: ``recovered``, ``recovery_time_s``."""
     x, x_dot, theta, theta_dot = plane_state(spec['plane'], spec['u'], spec['v'])
-    r = run_episode(controller_config(spec['controller']),
-                    Push(dx=x, dx_dot=x_dot, pitch=theta, dtheta_dot=theta_dot),
-                    duration=4.0, seed=0, plant=cached_plant(), record=False,
-                    stop_on_recovery=0.3)
+    with task_plant() as plant:  # a new plant: the point does not depend on the ones before
+        r = run_episode(controller_config(spec['controller']),
+                        Push(dx=x, dx_dot=x_dot, pitch=theta, dtheta_dot=theta_dot),
+                        duration=4.0, seed=0, plant=plant, record=False,
+                        stop_on_recovery=0.3)
     return {'recovered': bool(r.recovered), 'fallen': bool(r.fallen),
             'recovery_time_s': r.recovery_time}
 

@@ -94,7 +94,7 @@ def sweep_client(workers: Optional[int] = None, address: Optional[str] = None):
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise SweepError(f'workers must be an int >= 1, got {workers!r}')
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
+                      dashboard_address=':0', silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
         yield client
 

@@ -18,7 +18,7 @@ import math
 
 from hip_reflex.control.control_defaults import IDENTIFIED, lqr_gain
 from hip_reflex.eval.evaluation import controller_config, PAPER_SCENARIOS, run_episode
-from hip_reflex.eval.sweep_margin import cached_plant
+from hip_reflex.eval.sweep_margin import task_plant
 import numpy as np
 
 __all__ = ['RANGES', 'candidates', 'lqr_episode', 'run_lqr_search', 'score']
@@ -47,7 +47,8 @@ def score(q, r, plant, seed=0, duration=4.0):
 
 def lqr_episode(spec: dict) -> dict:
     """Score one candidate ``spec['q']``, ``spec['r']``: ``score`` [s] and ``times`` (JSON)."""
-    total, times = score(tuple(spec['q']), spec['r'], cached_plant())
+    with task_plant() as plant:
+        total, times = score(tuple(spec['q']), spec['r'], plant)
     return {'score': total, 'times': json.dumps(times)}
 
 

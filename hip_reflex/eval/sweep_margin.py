@@ -24,7 +24,7 @@ from hip_reflex.eval.evaluation import controller_config, Push, run_episode
 from hip_reflex.eval.sweep_engine import SweepError
 from hip_reflex.planning.solver import solve_primitive
 
-__all__ = ['ACTUATORS', 'CONTROLLERS', 'PUSHES', 'bisect_largest', 'cached_plant',
+__all__ = ['ACTUATORS', 'CONTROLLERS', 'PUSHES', 'bisect_largest', 'task_plant',
            'margin_episode', 'margin_rows', 'margin_specs', 'model_feasible', 'model_limit',
            'push_state']
 
@@ -38,18 +38,18 @@ ITERATIONS = 7
 #: Bracket of the trunk-push search as a multiple of the model limit.
 TRUNK_BRACKET = 1.5
 
-_PLANTS = {}
 
+def task_plant(sim_config=None):
+    """
+    Return a new plant of ``sim_config`` for one task (use it in a ``with`` block).
 
-def cached_plant(sim_config=None):
-    """Return this process's plant of ``sim_config`` (default ``SimConfig()``), made once."""
-    from sim_bridge.config import SimConfig
+    One plant per task, not per worker: a task's episodes then replay the
+    same plant history whichever worker runs it (resets may keep some
+    PyBullet state, docs/control.md section 6), so results do not depend on
+    the number of workers.
+    """
     from sim_bridge.plant import BipedPlant
-    sim_config = SimConfig() if sim_config is None else sim_config
-    key = repr(sim_config)
-    if key not in _PLANTS:
-        _PLANTS[key] = BipedPlant(sim_config)
-    return _PLANTS[key]
+    return BipedPlant() if sim_config is None else BipedPlant(sim_config)
 
 
 def bisect_largest(predicate, lo, hi, iterations):
@@ -149,15 +149,14 @@ def margin_episode(spec: dict) -> dict:
     """
     from sim_bridge.config import SimConfig
     config = controller_config(spec['controller'])
-    plant = cached_plant(SimConfig(actuator_mode=spec['actuator']))
     trace = []
+    with task_plant(SimConfig(actuator_mode=spec['actuator'])) as plant:
+        def predicate(size):
+            ok = recovers(config, spec['push'], size, plant)
+            trace.append([size, ok])
+            return ok
 
-    def predicate(size):
-        ok = recovers(config, spec['push'], size, plant)
-        trace.append([size, ok])
-        return ok
-
-    largest = bisect_largest(predicate, 0.0, spec['hi'], spec['iterations'])
+        largest = bisect_largest(predicate, 0.0, spec['hi'], spec['iterations'])
     return {'largest': largest, 'trace': json.dumps(trace)}
 
 

@@ -27,8 +27,8 @@ import math
 from hip_reflex.control.control_defaults import THETA_MAX
 from hip_reflex.eval.evaluation import controller_config
 from hip_reflex.eval.sweep_engine import SweepError
-from hip_reflex.eval.sweep_margin import (bisect_largest, cached_plant, model_limit, recovers,
-                                          TRUNK_BRACKET)
+from hip_reflex.eval.sweep_margin import (bisect_largest, model_limit, recovers,
+                                          task_plant, TRUNK_BRACKET)
 from hip_reflex.model.robot_model import RobotModel
 
 __all__ = ['DIRECTIONS', 'robot_model_of', 'run_size', 'size_episode', 'sized_config',
@@ -95,15 +95,14 @@ def size_episode(spec: dict) -> dict:
     params = model.lipfm_params()
     config = controller_config(spec['controller'], params=params, theta_max=spec['theta_max'])
     push, sign = DIRECTIONS[spec['direction']]
-    plant = cached_plant(sim)
     trace = []
+    with task_plant(sim) as plant:
+        def predicate(size):
+            ok = recovers(config, push, sign * size, plant, params=params, model=model)
+            trace.append([size, ok])
+            return ok
 
-    def predicate(size):
-        ok = recovers(config, push, sign * size, plant, params=params, model=model)
-        trace.append([size, ok])
-        return ok
-
-    largest = bisect_largest(predicate, 0.0, spec['hi'], spec['iterations'])
+        largest = bisect_largest(predicate, 0.0, spec['hi'], spec['iterations'])
     return {'largest': largest, 'trace': str(trace)}
 
 
