@@ -57,6 +57,15 @@ def test_two_workers_and_one_give_the_same_episodes(two_workers, tmp_path):
     assert _summary(one)['table'] == _summary(two_workers)['table']
 
 
+def test_address_joins_a_running_scheduler(two_workers, tmp_path):
+    from distributed import LocalCluster
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=':0') as cluster:
+        out = tmp_path / 'joined'
+        assert main(ARGS + ['--address', cluster.scheduler_address, '--out', str(out)]) == 0
+    assert _table(out) == _table(two_workers)
+
+
 def test_a_rerun_computes_only_the_missing_episodes(two_workers, tmp_path):
     out = tmp_path / 'resumed'
     shutil.copytree(two_workers, out)

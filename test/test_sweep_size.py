@@ -56,6 +56,12 @@ def test_tau_max_for_inverts_the_model_limit():
     assert tau_max_for('theta_dot', trunk, sim) == pytest.approx(25.0, rel=1e-4)
     with pytest.raises(SweepError, match='target'):
         tau_max_for('x_dot', 0.0, sim)
+    # The pitch limit caps a trunk push whatever the torque: the limit peaks below 3 rad/s.
+    peak = max(model_limit('theta_dot', _params(sized_config(sim, tau_max=t)))
+               for t in (20.0, 40.0, 80.0, 160.0))
+    assert peak < 3.0
+    with pytest.raises(SweepError, match='peaks near'):
+        tau_max_for('theta_dot', 3.0, sim)
 
 
 def test_sweep_size_agrees_with_the_model_and_with_episodes(tmp_path):

@@ -113,11 +113,17 @@ def tau_max_for(push, target, sim, theta_max=THETA_MAX, rel_tol=1e-6):
     :func:`scipy.optimize.brentq` on ``model_limit(push, params(tau)) - target``,
     bracketed by halving and doubling the robot's ``tau_max`` (at most 40 times).
 
+    With the pitch limit the model limit is not monotonic in ``tau_max``: it
+    rises, peaks and falls (a larger torque pitches the trunk further); the
+    bracket is searched on the rising branch, the smallest ``tau_max`` is
+    returned.
+
     Raises
     ------
     SweepError
-        If ``target`` is not > 0, or no ``tau_max`` in ``[tau / 2^40, tau 2^40]``
-        brackets it (the pitch limit may cap the push whatever the torque).
+        If ``target`` is not > 0, or exceeds the peak of the rising branch
+        (the pitch limit caps the push whatever the torque), or no
+        ``tau_max`` in ``[tau / 2^40, tau 2^40]`` brackets it.
 
     """
     from scipy.optimize import brentq
@@ -131,9 +137,17 @@ def tau_max_for(push, target, sim, theta_max=THETA_MAX, rel_tol=1e-6):
 
     tau0 = base.hip_torque_limit
     lo = hi = tau0
+    previous = -math.inf
     for _ in range(40):
-        if margin(hi) >= 0.0:
+        value = margin(hi)
+        if value >= 0.0:
             break
+        if value < previous:  # past the peak: more torque, more pitch, a smaller limit
+            raise SweepError(
+                f'no tau_max recovers a {push} push of {target!r} within theta_max = '
+                f'{theta_max!r} rad: the model limit peaks near {previous + target:.4g} '
+                f'(tau_max about {lo:g} N m) and falls beyond')
+        previous = value
         lo, hi = hi, 2.0 * hi
     else:
         raise SweepError(f'no tau_max up to {hi:g} N m recovers a {push} push of {target!r}')
@@ -219,15 +233,22 @@ def plot_size(summary, path, n_model=61):
                    f'{params.tau_max:.3g} N m', fontsize=9)
     left.legend(fontsize=8, loc='lower left')
     taus = [params.tau_max * 2.0 ** (-1.5 + 3.0 * i / 11) for i in range(12)]
-    limits = [model_limit('x_dot', robot_model_of(sized_config(sim, tau_max=t)).lipfm_params(),
-                          theta_max) for t in taus]
-    right.plot(taus, limits, 'o-', label='model limit x_dot0')
-    for need in summary['tau_max_needed'].values():
-        right.axvline(need['tau_max'], color='tab:red', ls=':', lw=1)
+    sized = [robot_model_of(sized_config(sim, tau_max=t)).lipfm_params() for t in taus]
+    right.plot(taus, [model_limit('x_dot', p, theta_max) for p in sized], 'o-',
+               color='tab:blue', label='x_dot0 (left axis)')
+    trunk = right.twinx()
+    trunk.plot(taus, [model_limit('theta_dot', p, theta_max) for p in sized], 's-',
+               color='tab:orange', label='theta_dot0 (right axis)')
+    for push, need in summary['tau_max_needed'].items():
+        right.axvline(need['tau_max'], color='tab:red', ls=':', lw=1,
+                      label=f'needed for {push} = {need["target"]:g}')
     right.axvline(params.tau_max, color='k', ls='--', lw=1, label='this robot')
     right.set_xlabel('tau_max [N m] (both hips)')
-    right.set_ylabel('largest push x_dot0 [m/s]')
-    right.legend(fontsize=8)
+    right.set_ylabel('model limit x_dot0 [m/s]')
+    trunk.set_ylabel('model limit theta_dot0 [rad/s]')
+    right.set_title('largest push of the model vs tau_max', fontsize=9)
+    right.legend(fontsize=7, loc='lower right')
+    trunk.legend(fontsize=7, loc='upper left')
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
