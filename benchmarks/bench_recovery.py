@@ -13,7 +13,7 @@ small sensor noise, recovery from the ground truth (:mod:`hip_reflex.eval.recove
     The user's pushes, STB (through the CoM), ATB (on the trunk, ``S0 = 0``)
     and UTB (both, ``x_dot : theta_dot = 0.4 : 1``), at ``--fractions`` of
     the model's capture limit under the pitch limit (``|S0| < Phi`` and
-    ``theta_max``; :func:`bench_capture_margin.model_limit`), for the reflex
+    ``theta_max``; :func:`hip_reflex.eval.sweep_margin.model_limit`), for the reflex
     and the tuned LQR in the same run: median recovery times and their
     ratio; the model's ``T`` of the reflex's primitive from the push state
     (torque budget ``kappa tau_max``) and the ratio to it; the LQR's
@@ -37,12 +37,12 @@ reset (a cold start).  At most 2 worker processes, one plant each.
 import argparse
 import json
 import math
-import multiprocessing
 
-from bench_capture_margin import model_limit
 from hip_reflex.control.control_defaults import IDENTIFIED, TORQUE_HEADROOM
 from hip_reflex.control.followers import FOLLOWERS
 from hip_reflex.eval.evaluation import controller_config, PAPER_SCENARIOS, Push, run_episode
+from hip_reflex.eval.sweep_engine import sweep_client
+from hip_reflex.eval.sweep_margin import model_limit
 from hip_reflex.eval.torque_quality import planned_switches, torque_quality
 from hip_reflex.model.lipfm import LipfmParams, LipfmState
 from machine import cpu_model
@@ -131,7 +131,9 @@ def main():
     parser.add_argument('--no-sweep', action='store_true', help='the paper table only')
     parser.add_argument('--stand', type=float, default=3.0,
                         help='standing time before the push [s]; 0: paper pushes at reset')
-    parser.add_argument('--workers', type=int, default=2, help='at most 2')
+    parser.add_argument('--workers', type=int, default=2,
+                        help='worker processes of the local Dask cluster')
+    parser.add_argument('--address', default=None, help='a running Dask scheduler instead')
     parser.add_argument('--json', default=None)
     args = parser.parse_args()
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
@@ -147,8 +149,8 @@ def main():
                                             fraction * limit * direction[1])
         jobs += [(('sweep', c) + key, c, seeds, args.stand, push, None)
                  for key, push in pushes.items() for c in ('closed_loop', 'lqr')]
-    with multiprocessing.Pool(max(1, min(2, args.workers))) as pool:
-        done = dict(pool.imap_unordered(_run, jobs))
+    with sweep_client(workers=max(1, args.workers), address=args.address) as client:
+        done = dict(client.gather(client.map(_run, jobs, pure=False)))
     results = {key[1:]: _summary(runs, seeds) for key, runs in done.items()
                if key[0] == 'paper'}
     print(f'CPU: {cpu_model()}; seeds {seeds[0]}..{seeds[-1]} of sensor noise, SEA actuators; '
