@@ -39,6 +39,9 @@
   <exec_depend>python3-pybullet-pip</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- The sweep executable: Dask (dask, distributed) has no rosdep key (checked in
+       ros/rosdistro rosdep/python.yaml): pip install it (requirements.txt). -->
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

@@ -83,7 +83,11 @@ def sweep_client(workers: Optional[int] = None, address: Optional[str] = None):
         A running scheduler, e.g. ``tcp://10.0.0.1:8786``.
 
     """
-    from distributed import Client, LocalCluster
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError as exc:  # rosdep has no key for Dask: a pip install (README)
+        raise SweepError('the sweeps run on Dask: pip install dask distributed '
+                         f'(requirements.txt pins them); {exc}') from exc
     if address is not None:
         if not isinstance(address, str) or not address:
             raise SweepError(f'address must be a scheduler address, got {address!r}')
