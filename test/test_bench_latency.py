@@ -2,12 +2,15 @@
 
 import importlib.util
 from pathlib import Path
+import sys
 
 from hip_reflex.nodes.lqr_node import lqr_config_from, LQR_SPECS
 import pytest
 
-_SPEC = importlib.util.spec_from_file_location(
-    'bench_latency', Path(__file__).resolve().parents[1] / 'benchmarks' / 'bench_latency.py')
+BENCHMARKS = Path(__file__).resolve().parents[1] / 'benchmarks'
+if str(BENCHMARKS) not in sys.path:  # the benchmarks import their shared `machine` module
+    sys.path.insert(0, str(BENCHMARKS))
+_SPEC = importlib.util.spec_from_file_location('bench_latency', BENCHMARKS / 'bench_latency.py')
 bench_latency = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(bench_latency)
 

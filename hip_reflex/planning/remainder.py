@@ -42,6 +42,10 @@ _LIMIT_SLACK = 2e-3
 
 __all__ = ['FinalProfile', 'solve_final_two_level', 'solve_one_segment', 'solve_two_segments']
 
+#: Relative rounding of ``u = J theta_dot^2 / (2 theta)`` [-]: a state that needs the
+#: limit exactly (the rest of a full-torque segment) must not fail on the last bit.
+_U_ROUNDING = 1e-9
+
 
 def _two_durations(p, v, alpha):
     """Return ``(d2, d3)`` or None for torque level ``alpha = u / J`` (sign frame)."""
@@ -189,8 +193,9 @@ def solve_one_segment(state, params, sign, u_limit, *, s_tolerance, max_duration
         raise _fail(f'one segment of sign {sign} cannot bring theta={state[2]:.4g}, '
                     f'theta_dot={state[3]:.4g} to rest', s0, params)
     u = params.inertia * v * v / (2.0 * p)
-    if u > u_limit:
+    if u > u_limit * (1.0 + _U_ROUNDING):
         raise _fail(f'one-segment remainder needs u = {u:.4g} > {u_limit:.4g} N m', s0, params)
+    u = min(u, u_limit)  # a state on the limit (to rounding) is met by the limit itself
     d3 = -v * params.inertia / u
     if d3 > max_duration:
         raise _fail(f'one-segment remainder needs {d3:.4g} s', s0, params)
