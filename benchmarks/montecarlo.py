@@ -3,7 +3,7 @@ Robustness Monte Carlo: pushes with sensor faults and model error.
 
 Without ROS, on the SEA biped: :func:`hip_reflex.eval.evaluation.run_episode`
 (plant, estimator, detector, commander at 1 kHz) plays a
-:class:`hip_reflex.eval.faults.FaultyPlant` (IMU noise and bias, encoder noise,
+:class:`hip_reflex.eval.faulty_plant.FaultyPlant` (IMU noise and bias, encoder noise,
 10 % dropped joint and IMU samples, 1-5 ms sensing delay, mass, trunk inertia
 and CoM height of the simulated robot off by up to +-20 %, SEA stiffness by
 up to +-30 %; the controllers start from their nominal model, and all but the

@@ -177,7 +177,7 @@ def integral_eigenvalues(params, gain, integral_gain):
     Return the eigenvalues of the LQR augmented with the pitch integral (continuous).
 
     The state ``(x, x_dot, theta, theta_dot, z)`` with ``z_dot = theta`` and
-    ``tau = -K s - k_i z`` (:mod:`hip_reflex.control.pitch_integral`).
+    ``tau = -K s - k_i z`` (the trim of :mod:`hip_reflex.control.payload`).
 
     Parameters
     ----------
@@ -225,7 +225,7 @@ def saturated_law(gain, x, x_dot, theta, theta_dot, tau_max, bias=0.0):
         Torque limit [N m], ``> 0``.
     bias : float
         A torque added before the clip [N m] (the pitch integral's,
-        :mod:`hip_reflex.control.pitch_integral`).
+        :mod:`hip_reflex.control.payload`).
 
     Returns
     -------
