@@ -183,3 +183,16 @@ def test_two_simulated_robots_in_one_graph_each_recover_their_own_push():
         rclpy.shutdown(context=context)
         for proc in procs:
             stop_process(proc)
+
+
+def test_in_the_users_protocol_the_reflex_is_no_slower_than_the_lqr():
+    """Standing, then pushed (lockstep): the paper's pushes, reflex vs the tuned LQR."""
+    pushes = [PAPER_PUSHES[name] for name in ('STB', 'UTB', 'trunk')]
+    reflex = run_session(pushes, mode='lockstep', stand=3.0, after=3.5)
+    lqr = run_session(pushes, mode='lockstep', controller='lqr', stand=3.0, after=3.5)
+    for r, base in zip(reflex, lqr):
+        print(f'{r.push.label()}: reflex {r.recovery_time:.3f} s, LQR '
+              f'{base.recovery_time:.3f} s ({r.recovery_time / base.recovery_time:.2f})')
+    for r, base in zip(reflex, lqr):
+        assert r.recovered and base.recovered, (r.push.label(), r.fell, base.fell)
+        assert r.recovery_time <= base.recovery_time, r.push.label()

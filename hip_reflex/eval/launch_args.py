@@ -53,6 +53,8 @@ def launch_commands(mode: str, controller: str, reflex_params: Dict[str, object]
            *ros_args({'mode': mode, **sim_params})]
     reflex = [executable('reflex_node'), '--ros-args', '--params-file',
               config_file('reflex.yaml'),
-              *ros_args({'use_sim_time': True, 'primitive_generator.controller': controller,
+              # `node:name` targets one node of the process (rcl's parameter rule);
+              # `node.name` would be a parameter of that name on every node: ignored.
+              *ros_args({'use_sim_time': True, 'primitive_generator:controller': controller,
                          **reflex_params})]
     return {'sim_bridge': sim, 'reflex_node': reflex}

@@ -91,7 +91,7 @@ def run_session(pushes: Sequence[Push], mode: str = 'realtime',
         the simulated time).
     reflex_params, sim_params : dict, optional
         Extra ``-p name:=value`` for ``reflex_node`` (node-qualified names such
-        as ``primitive_generator.enabled`` work as ``--ros-args -p``) and for
+        as ``primitive_generator:enabled`` work as ``--ros-args -p``) and for
         ``sim_bridge``.
     omega : float
         ``omega`` [1/s] of ``S = omega x + x_dot`` in the recovery test.
