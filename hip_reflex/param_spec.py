@@ -8,11 +8,12 @@ on its own (:meth:`ParamSpec.check`) and builds the ``ParameterDescriptor``
 that ``ros2 param describe`` shows (:meth:`ParamSpec.descriptor`; the only
 method that needs ROS, imported when called), so the tables stay plain data
 that the YAML files, the docs and the tests are checked against.
+:func:`dotted_parameters` reads a params file's nested section as ROS names.
 """
 
 from dataclasses import dataclass
 import math
-from typing import Any, Optional, Tuple
+from typing import Any, Mapping, Optional, Tuple
 
 from hip_reflex.errors import InvalidInput
 
@@ -115,3 +116,20 @@ class ParamSpec:
             raise ParameterRejected(f'{self.name} must be >= {self.low}, got {value!r}')
         if self.high is not None and value > self.high:
             raise ParameterRejected(f'{self.name} must be <= {self.high}, got {value!r}')
+
+
+def dotted_parameters(section: Mapping[str, Any], prefix: str = '') -> dict:
+    """
+    Return the ROS parameter names of a nested params-file section, ``{'a.b': value}``.
+
+    ``{'robot': {'trunk_mass': 20.0}}`` (a ``ros__parameters`` section as YAML
+    nests it) becomes ``{'robot.trunk_mass': 20.0}``; lists stay values.
+    """
+    out = {}
+    for key, value in section.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, Mapping):
+            out.update(dotted_parameters(value, name + '.'))
+        else:
+            out[name] = value
+    return out

@@ -21,6 +21,7 @@ from pathlib import Path
 from hip_reflex.control.control_defaults import lipfm_scale
 from hip_reflex.eval.identification_bag import identify_bag
 from hip_reflex.nodes.params import robot_model_from
+from hip_reflex.param_spec import dotted_parameters
 import yaml
 
 DEFAULT_PARAMS = Path(__file__).resolve().parents[1] / 'config' / 'reflex.yaml'
@@ -29,15 +30,7 @@ DEFAULT_PARAMS = Path(__file__).resolve().parents[1] / 'config' / 'reflex.yaml'
 def shared_parameters(path):
     """Return the ``/**`` section's parameters of a ROS 2 params file, keys dotted."""
     data = yaml.safe_load(Path(path).read_text()) or {}
-    section = data.get('/**', {}).get('ros__parameters', {})
-
-    def flatten(mapping, prefix=''):
-        for key, value in mapping.items():
-            if isinstance(value, dict):
-                yield from flatten(value, f'{prefix}{key}.')
-            else:
-                yield f'{prefix}{key}', value
-    return dict(flatten(section))
+    return dotted_parameters(data.get('/**', {}).get('ros__parameters', {}))
 
 
 def main():

@@ -10,6 +10,7 @@ import math
 from pathlib import Path
 from typing import Any, Mapping
 
+from hip_reflex.param_spec import dotted_parameters
 from sim_bridge.errors import InvalidSimInput
 
 ACTUATOR_MODES = ('sea', 'ideal')
@@ -265,8 +266,7 @@ class SimConfig:
         """
         if not isinstance(data, Mapping):
             raise SimConfigError(f'config data must be a mapping, got {type(data).__name__}')
-        flat = {}
-        _flatten(data, '', flat)
+        flat = dotted_parameters(data)
         robot_fields = {f.name for f in fields(cls)} - {
             'actuator_mode', 'hip_actuator', 'knee_actuator'}
         sea_fields = {f.name for f in fields(SeaParams)}
@@ -315,12 +315,3 @@ class SimConfig:
             raise SimConfigError(
                 f'{str(path)!r} has no sim_bridge: ros__parameters: section') from exc
         return cls.from_dict(params)
-
-
-def _flatten(data: Mapping[str, Any], prefix: str, out: dict) -> None:
-    for key, value in data.items():
-        name = f'{prefix}{key}'
-        if isinstance(value, Mapping):
-            _flatten(value, name + '.', out)
-        else:
-            out[name] = value

@@ -21,6 +21,7 @@ from hip_reflex.nodes.lqr_node import LQR_SPECS
 from hip_reflex.nodes.params import ParamSpec
 from hip_reflex.nodes.reflex_node import ReflexNode
 from hip_reflex.nodes.shared import SHARED_SPECS
+from hip_reflex.param_spec import dotted_parameters
 import numpy as np
 import pytest
 import rclpy
@@ -38,21 +39,10 @@ NODE_SPECS = {'/**': SHARED_SPECS, '/**/disturbance_classifier': CLASSIFIER_SPEC
               '/**/primitive_generator': GENERATOR_SPECS, '/**/lqr_fallback': LQR_SPECS}
 
 
-def flatten(data, prefix=''):
-    """Return {'a.b': value} for nested mappings."""
-    out = {}
-    for key, value in data.items():
-        if isinstance(value, dict):
-            out.update(flatten(value, f'{prefix}{key}.'))
-        else:
-            out[f'{prefix}{key}'] = value
-    return out
-
-
 def sections():
     """Return {section: {parameter: value}} of config/reflex.yaml."""
     data = yaml.safe_load(YAML.read_text())
-    return {name: flatten(body['ros__parameters']) for name, body in data.items()}
+    return {name: dotted_parameters(body['ros__parameters']) for name, body in data.items()}
 
 
 def test_every_yaml_key_is_declared_with_its_type_and_is_valid():
