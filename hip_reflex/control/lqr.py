@@ -142,6 +142,14 @@ def design_lqr(params, q, r, dt=None):
     return gain
 
 
+def _gain_row(gain) -> np.ndarray:
+    """Return ``K`` as a 1 x 4 row; raise InvalidParameter unless it is 4 finite numbers."""
+    k = _checks.finite_array('gain', gain, InvalidParameter).reshape(1, -1)
+    if k.shape != (1, 4):
+        raise InvalidParameter(f'gain must have 4 entries, got shape {k.shape}')
+    return k
+
+
 def closed_loop_eigenvalues(params, gain, dt=None):
     """
     Return the eigenvalues of ``A - B K`` (continuous) or ``Ad - Bd K`` (ZOH at ``dt``).
@@ -162,9 +170,7 @@ def closed_loop_eigenvalues(params, gain, dt=None):
 
     """
     a_mat, b_mat = lipfm_matrices(params)
-    k = _checks.finite_array('gain', gain, InvalidParameter).reshape(1, -1)
-    if k.shape != (1, 4):
-        raise InvalidParameter(f'gain must have 4 entries, got shape {k.shape}')
+    k = _gain_row(gain)
     if dt is not None:
         dt = _checks.real('dt', dt, InvalidParameter, positive=True)
         a_mat, b_mat, _, _, _ = cont2discrete((a_mat, b_mat, np.eye(4), np.zeros((4, 1))), dt,
@@ -195,9 +201,7 @@ def integral_eigenvalues(params, gain, integral_gain):
 
     """
     a_mat, b_mat = lipfm_matrices(params)
-    k = _checks.finite_array('gain', gain, InvalidParameter).reshape(-1)
-    if k.shape != (4,):
-        raise InvalidParameter(f'gain must have 4 entries, got shape {k.shape}')
+    k = _gain_row(gain).reshape(-1)
     k_i = _checks.real('integral_gain', integral_gain, InvalidParameter)
     a_aug = np.zeros((5, 5))
     a_aug[:4, :4] = a_mat
