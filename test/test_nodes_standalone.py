@@ -17,6 +17,7 @@ import signal
 import subprocess
 import sys
 
+from hip_reflex.eval.processes import stop_process
 import pytest
 import rclpy
 from test_nodes_harness import Harness
@@ -166,12 +167,7 @@ def one_lqr(ros, request):
     harness = Harness(RobotModel(), [])
     yield harness, proc
     harness.close()
-    proc.terminate()
-    try:
-        proc.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait(timeout=10)
+    stop_process(proc)
 
 
 def test_standalone_stage_lifecycle_over_dds(one_lqr):
