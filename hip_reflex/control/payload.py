@@ -182,6 +182,8 @@ class PayloadEstimate:
 
     def corrected(self, state) -> CorrectedState:
         """Return the state with the payload's CoM: ``x + b0 + d``, ``x_dot + d' theta_dot``."""
+        if not self._config.enabled:  # off, nothing is learnt: no trigonometry on the tick
+            return CorrectedState(state.x, state.x_dot, state.theta, state.theta_dot)
         c, s = math.cos(state.theta), math.sin(state.theta)
         d = self.p_x * c + self.p_z * s
         d_rate = (self.p_z * c - self.p_x * s) * state.theta_dot
@@ -190,6 +192,8 @@ class PayloadEstimate:
 
     def feedforward(self, theta: float, params) -> float:
         """Return the torque that holds the payload's weight, ``-m g d(theta)`` [N m]."""
+        if not self._config.enabled:
+            return 0.0
         return -params.mass * params.gravity * self.weight(theta)
 
     def _clear_window(self):
