@@ -3,17 +3,20 @@ CPU share and resident memory of ``reflex_node`` and ``sim_bridge`` at 1 kHz.
 
 Per phase (:data:`PHASES`: the reflex's executor, rclpy's EventsExecutor or
 SingleThreadedExecutor), starts the ``sim_bridge`` executable in ``realtime``
-mode (1 kHz state, paced by the wall clock, like a robot), ``reflex_node``
+mode (1 kHz state, paced by the wall clock, like a robot) and ``reflex_node``
 (installed executables, or ``python -c`` on their entry points; the launch
-file's YAML and ``use_sim_time``) and the bare echo of
-``benchmarks/bare_echo.py`` with the same executor (the floor: a Python node
-that takes JointState + Imu and publishes one Float64MultiArray per sample,
-to a reliable subscriber in another process as the reflex's go to the
-simulator),
-lets them run ``--warmup`` seconds, then samples ``/proc/<pid>/stat`` (user +
-system time) and ``/proc/<pid>/status`` (VmRSS) of each process (and its
-children) every ``--interval`` seconds for ``--seconds``.  CPU share is CPU
-time over wall time (100 % = one core); medians and maxima over the samples.
+file's YAML and ``use_sim_time``), lets them run ``--warmup`` seconds, then
+samples ``/proc/<pid>/stat`` (user + system time) and ``/proc/<pid>/status``
+(VmRSS) of each process (and its children) every ``--interval`` seconds for
+``--seconds``.  Right after, in the same run, the same simulator drives the
+bare echo of ``benchmarks/bare_echo.py`` with the same executor instead (the
+floor: a Python node that takes JointState + Imu and publishes one
+Float64MultiArray per sample, to a reliable subscriber in another process as
+the reflex's go to the simulator).  The reflex and the echo run one after the
+other, not together: each is measured in the graph a user runs (the
+simulator and one controller), without a third busy process on two cores.
+CPU share is CPU time over wall time (100 % = one core); medians and maxima
+over the samples.
 Budget: reflex_node <= 35 %, sim_bridge <= 50 %.
 
 Usage::
@@ -138,35 +141,40 @@ def run(seconds: float, warmup: float, interval: float):
     rows = []
     for executor, label in PHASES:
         env = dict(base, HIP_REFLEX_EXECUTOR=executor)
-        commands = {
-            'sim_bridge': command('sim_bridge', 'sim_bridge.node')
-            + ['--ros-args', '--params-file', _config('sim.yaml'), '-p', 'mode:=realtime'],
-            'reflex_node': command('reflex_node', 'hip_reflex.nodes.reflex_node')
-            + ['--ros-args', '--params-file', _config('reflex.yaml'),
-               '-p', 'use_sim_time:=true'],
-            'bare_echo': [sys.executable, str(Path(__file__).with_name('bare_echo.py')),
-                          '--executor', executor],
-            # The echo's subscriber in another process (the reflex's is the simulator).
-            'echo_sink': [sys.executable, str(Path(__file__).with_name('bare_echo.py')),
-                          '--sink'],
-        }
-        # The simulator always runs on the default executor: only the reflex and the
-        # echo change from one phase to the next.
-        envs = {name: (base if name in ('sim_bridge', 'echo_sink') else env)
-                for name in commands}
-        samples = _measure(commands, envs, seconds, warmup, interval, tmp)
-        for name, values in samples.items():
-            if name == 'echo_sink':
-                continue  # the floor's other end, not measured
-            cpu = [c for c, _ in values]
-            rss = [r for _, r in values]
-            rows.append({'phase': label, 'executor': executor, 'process': name,
-                         'cpu_median_pct': round(statistics.median(cpu), 1),
-                         'cpu_max_pct': round(max(cpu), 1),
-                         'rss_median_mb': round(statistics.median(rss), 1),
-                         'rss_max_mb': round(max(rss), 1), 'samples': len(values)})
-    return {'title': 'CPU share and resident memory at 1 kHz (sim_bridge realtime + '
-                     'reflex_node + a bare echo, per executor)',
+        simulator = {'sim_bridge': command('sim_bridge', 'sim_bridge.node')
+                     + ['--ros-args', '--params-file', _config('sim.yaml'),
+                        '-p', 'mode:=realtime']}
+        setups = (
+            {**simulator, 'reflex_node': command('reflex_node', 'hip_reflex.nodes.reflex_node')
+             + ['--ros-args', '--params-file', _config('reflex.yaml'),
+                '-p', 'use_sim_time:=true']},
+            {**simulator,
+             'bare_echo': [sys.executable, str(Path(__file__).with_name('bare_echo.py')),
+                           '--executor', executor],
+             # The echo's subscriber in another process (the reflex's is the simulator).
+             'echo_sink': [sys.executable, str(Path(__file__).with_name('bare_echo.py')),
+                           '--sink']})
+        for commands in setups:
+            # The simulator always runs on the default executor: only the reflex and
+            # the echo change from one phase to the next.
+            envs = {name: (base if name in ('sim_bridge', 'echo_sink') else env)
+                    for name in commands}
+            samples = _measure(commands, envs, seconds, warmup, interval, tmp)
+            for name, values in samples.items():
+                if name == 'echo_sink':
+                    continue  # the floor's other end, not measured
+                cpu = [c for c, _ in values]
+                rss = [r for _, r in values]
+                partner = 'reflex_node' if 'reflex_node' in commands else 'bare_echo'
+                rows.append({'phase': label, 'executor': executor,
+                             'process': f'sim_bridge ({partner})' if name == 'sim_bridge'
+                             else name,
+                             'cpu_median_pct': round(statistics.median(cpu), 1),
+                             'cpu_max_pct': round(max(cpu), 1),
+                             'rss_median_mb': round(statistics.median(rss), 1),
+                             'rss_max_mb': round(max(rss), 1), 'samples': len(values)})
+    return {'title': 'CPU share and resident memory at 1 kHz (sim_bridge realtime with '
+                     'reflex_node, then with a bare echo, per executor)',
             'command': 'python benchmarks/bench_resources.py ' + ' '.join(sys.argv[1:]),
             'cpu': cpu_model(), 'cores': os.cpu_count(), 'seconds': seconds,
             'budget_pct': {'reflex_node': 35.0, 'sim_bridge': 50.0},

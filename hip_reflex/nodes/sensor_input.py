@@ -6,6 +6,9 @@ composed ``reflex_node`` has exactly one, each standalone node has its own.
 
 * ``/joint_states`` and ``/imu/data`` with sensor-data QoS
   (``qos_profile_sensor_data``: best effort, keep last 5).
+* Both subscriptions are raw: each callback gets the serialized message and
+  reads the fields the estimator needs from it (:mod:`hip_reflex.nodes.wire`;
+  rclpy's message objects would cost ~95 us of every tick).
 * The IMU callback converts and feeds the estimator.
 * Each accepted ``/joint_states`` sample is a tick candidate.  If the latest
   IMU sample is older than it (robots and the bridge publish both with one
@@ -50,12 +53,16 @@ from typing import Callable, Optional
 from hip_reflex.estimation.estimator import EstimatedState
 from hip_reflex.estimation.stamp_reference import StampReference
 from hip_reflex.estimation.tick_period import TickPeriod
-from hip_reflex.nodes import conversions
+from hip_reflex.nodes import wire
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidHandle
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
+
+#: What reading a message may raise: the reader's WireFormatError (a ValueError),
+#: and rclpy's RMWError (a RuntimeError) from the fallback's deserialization.
+_UNREADABLE = (ValueError, TypeError, AttributeError, IndexError, RuntimeError)
 
 
 @dataclass(frozen=True)
@@ -126,12 +133,13 @@ class SensorInput:
         # No default QoS-event handlers: a best-effort volatile subscription cannot be
         # QoS-incompatible with a publisher, and each handler is one more waitable that
         # every pass of the executor builds into its wait set.
+        self._joint_reader = wire.JointStateReader()
         self._joint_sub = node.create_subscription(
             JointState, 'joint_states', self._on_joint_state, qos_profile_sensor_data,
-            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False), raw=True)
         self._imu_sub = node.create_subscription(
             Imu, 'imu/data', self._on_imu, qos_profile_sensor_data,
-            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False), raw=True)
         self._watchdog = None
         self.restart_watchdog()
 
@@ -168,7 +176,7 @@ class SensorInput:
             period, self._check_stale, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # ------------------------------------------------------------------ callbacks
-    def _on_imu(self, msg: Imu) -> None:
+    def _on_imu(self, msg: bytes) -> None:
         """Executor callback of ``/imu/data`` (see :meth:`_take_queued`)."""
         self._clock_reading = None
         self._handle_imu(msg)
@@ -178,7 +186,7 @@ class SensorInput:
         if self._waiting_stamp is not None:
             self._take_queued(self._imu_sub, self._handle_imu)
 
-    def _on_joint_state(self, msg: JointState) -> None:
+    def _on_joint_state(self, msg: bytes) -> None:
         """Executor callback of ``/joint_states`` (see :meth:`_take_queued`)."""
         self._clock_reading = None
         self._handle_joint_state(msg)
@@ -211,10 +219,10 @@ class SensorInput:
             if self._waiting_stamp is None or handle == self._handle_joint_state:
                 return
 
-    def _handle_imu(self, msg: Imu) -> None:
+    def _handle_imu(self, msg: bytes) -> None:
         try:
-            sample = conversions.imu_sample_from_msg(msg)
-        except (ValueError, TypeError, AttributeError, IndexError) as exc:
+            sample = wire.imu_sample_from_bytes(msg)
+        except _UNREADABLE as exc:
             self._diagnostics.count('malformed_imu')
             self._node.get_logger().warning(f'dropped a malformed /imu/data: {exc}',
                                             throttle_duration_sec=5.0)
@@ -240,11 +248,11 @@ class SensorInput:
             self._waiting_stamp = None  # the IMU sample of the waiting joint tick is in
             self._fire(waiting)
 
-    def _handle_joint_state(self, msg: JointState) -> None:
+    def _handle_joint_state(self, msg: bytes) -> None:
         arrival = time.monotonic()
         try:
-            sample = conversions.joint_sample_from_msg(msg)
-        except (ValueError, TypeError, AttributeError, IndexError) as exc:
+            sample = wire.joint_sample_from_bytes(msg, self._joint_reader)
+        except _UNREADABLE as exc:
             self._diagnostics.count('malformed_joint_states')
             self._node.get_logger().warning(f'dropped a malformed /joint_states: {exc}',
                                             throttle_duration_sec=5.0)

@@ -1,0 +1,146 @@
+"""
+The sensor messages read from their bytes (hip_reflex.nodes.wire) against rclpy.
+
+Every message is serialized by rclpy (the middleware's own CDR writer); the
+reader must give exactly the sample that rclpy's deserialization and the
+message conversions give, for any content, and refuse what it cannot read.
+"""
+
+import math
+import struct
+
+from hip_reflex.nodes import conversions, wire
+from hypothesis import given, strategies as st
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import Imu, JointState
+
+# ROS strings are C strings of UTF-8: no NUL inside, no lone surrogates.
+TEXT = st.text(alphabet=st.characters(blacklist_categories=('Cs',), blacklist_characters='\x00'),
+               max_size=12)
+DOUBLES = st.floats(allow_nan=True, allow_infinity=True, width=64)
+STAMP = st.tuples(st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(0, 999_999_999))
+
+
+def _bits(values):
+    """Compare float sequences bit for bit (NaN included)."""
+    return struct.pack(f'<{len(values)}d', *values)
+
+
+def _same_joint_sample(a, b):
+    assert a.stamp == b.stamp
+    assert tuple(a.names) == tuple(b.names)
+    for field in ('position', 'velocity', 'effort'):
+        assert _bits(tuple(getattr(a, field))) == _bits(tuple(getattr(b, field))), field
+
+
+def _same_imu_sample(a, b):
+    assert a.stamp == b.stamp and a.frame_id == b.frame_id
+    for field in ('orientation_xyzw', 'angular_velocity', 'linear_acceleration'):
+        assert _bits(tuple(getattr(a, field))) == _bits(tuple(getattr(b, field))), field
+
+
+def _joint_state(stamp, frame_id, names, position, velocity, effort):
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = stamp
+    msg.header.frame_id = frame_id
+    msg.name, msg.position, msg.velocity, msg.effort = names, position, velocity, effort
+    return msg
+
+
+def _imu(stamp, frame_id, values):
+    msg = Imu()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = stamp
+    msg.header.frame_id = frame_id
+    q, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    q.x, q.y, q.z, q.w, w.x, w.y, w.z, a.x, a.y, a.z = values[:10]
+    msg.orientation_covariance = list(values[10:19])
+    msg.angular_velocity_covariance = list(values[19:28])
+    msg.linear_acceleration_covariance = list(values[28:37])
+    return msg
+
+
+def _rclpy_joint_sample(data):
+    return conversions.joint_sample_from_msg(deserialize_message(data, JointState))
+
+
+def _rclpy_imu_sample(data):
+    return conversions.imu_sample_from_msg(deserialize_message(data, Imu))
+
+
+@given(STAMP, TEXT, st.lists(TEXT, max_size=7), st.lists(DOUBLES, max_size=7),
+       st.lists(DOUBLES, max_size=7), st.lists(DOUBLES, max_size=7))
+def test_joint_state_reads_as_rclpy_does(stamp, frame_id, names, position, velocity, effort):
+    data = bytes(serialize_message(
+        _joint_state(stamp, frame_id, names, position, velocity, effort)))
+    _same_joint_sample(wire.JointStateReader().read(data), _rclpy_joint_sample(data))
+
+
+@given(STAMP, TEXT, st.lists(DOUBLES, min_size=37, max_size=37))
+def test_imu_reads_as_rclpy_does(stamp, frame_id, values):
+    data = bytes(serialize_message(_imu(stamp, frame_id, values)))
+    _same_imu_sample(wire.read_imu(data), _rclpy_imu_sample(data))
+
+
+def test_reader_rereads_names_when_they_change():
+    reader = wire.JointStateReader()
+    messages = [_joint_state((1, 0), '', names, [0.1] * len(names), [0.2] * len(names), [])
+                for names in (['a', 'b'], ['a', 'c'], ['ab'], ['a', 'b'], ['a', 'b', 'c'])]
+    for msg in messages * 2:
+        sample = reader.read(bytes(serialize_message(msg)))
+        assert sample.names == tuple(msg.name)
+        assert sample.position == tuple(msg.position)
+
+
+@pytest.mark.parametrize('kind', ['joint_state', 'imu'])
+def test_every_truncation_is_refused(kind):
+    if kind == 'joint_state':
+        msg = _joint_state((3, 5), 'base', ['left_hip', 'left_knee'], [0.1, 0.2],
+                           [0.3, 0.4], [0.5, 0.6])
+        read = wire.JointStateReader().read
+    else:
+        msg = _imu((3, 5), 'imu_link', [float(i) for i in range(37)])
+        read = wire.read_imu
+    data = bytes(serialize_message(msg))
+    for end in range(len(data)):
+        with pytest.raises(wire.WireFormatError):
+            read(data[:end])
+
+
+def test_not_plain_little_endian_cdr_falls_back_to_rclpy():
+    # A big-endian buffer, as a big-endian machine's middleware would send it
+    # (written by rosbags, an independent CDR writer): rclpy reads it.
+    from rosbags.typesys import get_typestore, Stores
+    store = get_typestore(Stores.ROS2_JAZZY)
+    Time = store.types['builtin_interfaces/msg/Time']
+    Header = store.types['std_msgs/msg/Header']
+    Quaternion = store.types['geometry_msgs/msg/Quaternion']
+    Vector3 = store.types['geometry_msgs/msg/Vector3']
+    import numpy
+    msg = store.types['sensor_msgs/msg/Imu'](
+        header=Header(stamp=Time(sec=7, nanosec=250_000_000), frame_id='imu_link'),
+        orientation=Quaternion(x=0.0, y=0.1, z=0.0, w=math.sqrt(0.99)),
+        orientation_covariance=numpy.zeros(9),
+        angular_velocity=Vector3(x=0.0, y=0.5, z=0.0),
+        angular_velocity_covariance=numpy.zeros(9),
+        linear_acceleration=Vector3(x=0.0, y=0.0, z=9.81),
+        linear_acceleration_covariance=numpy.zeros(9))
+    data = bytes(store.serialize_cdr(msg, 'sensor_msgs/msg/Imu', little_endian=False))
+    with pytest.raises(wire.WireFormatError, match='not little-endian'):
+        wire.read_imu(data)
+    sample = wire.imu_sample_from_bytes(data)
+    assert sample.stamp == 7.25 and sample.frame_id == 'imu_link'
+    assert sample.orientation_xyzw == (0.0, 0.1, 0.0, math.sqrt(0.99))
+    assert sample.angular_velocity == (0.0, 0.5, 0.0)
+
+
+def test_unreadable_bytes_raise_what_the_sensor_input_counts():
+    # Neither the reader nor rclpy can read these: the fallback raises rclpy's
+    # RMWError (a RuntimeError), which SensorInput counts as malformed.
+    garbage = b'\x00\x07' + bytes(range(40))
+    with pytest.raises(RuntimeError):
+        wire.imu_sample_from_bytes(garbage)
+    with pytest.raises(RuntimeError):
+        wire.joint_sample_from_bytes(garbage, wire.JointStateReader())
+    with pytest.raises(wire.WireFormatError, match='expected bytes'):
+        wire.read_imu('not bytes')
