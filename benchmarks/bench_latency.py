@@ -220,6 +220,7 @@ def run(seconds: float, push_every: int, push_rate: float, mode: str):
     import rclpy
     from hip_reflex.model.leg_kinematics import standing_pose
     from hip_reflex.model.robot_model import RobotModel
+    from hip_reflex.nodes.shared import DEFAULT_IMU_FRAME
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Imu, JointState
     q_hip, q_knee = standing_pose(RobotModel())
@@ -251,6 +252,7 @@ def run(seconds: float, push_every: int, push_rate: float, mode: str):
     joint = JointState(name=list(JOINTS), position=[q_hip, q_knee, q_hip, q_knee],
                        velocity=[0.0] * 4, effort=[0.0] * 4)
     imu = Imu()
+    imu.header.frame_id = DEFAULT_IMU_FRAME  # the reflex drops IMU samples of other frames
     imu.orientation.w = 1.0
     imu.linear_acceleration.z = 9.81
     pushes = []  # (publish time of the push's /joint_states [ns], push index)

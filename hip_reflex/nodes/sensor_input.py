@@ -158,11 +158,15 @@ class SensorInput:
         """
         Return the node's ROS time [s], or None before it is valid (sim time, no /clock).
 
-        Read once per executor callback (``Clock.now()`` costs ~17 us here): the
-        second sample of a tick, taken in the same callback, uses the same reading.
+        Read once per executor callback: the second sample of a tick, taken in
+        the same callback, uses the same reading.  Read from the clock's handle
+        (~1.5 us here): ``Clock.now()`` wraps the same reading in a ``Time``
+        and costs ~8 us.
         """
         if self._clock_reading is None:
-            nanoseconds = self._ros_clock.now().nanoseconds
+            handle = self._ros_clock.handle
+            with handle:
+                nanoseconds = handle.get_now().nanoseconds
             self._clock_reading = (nanoseconds * 1e-9 if nanoseconds > 0 else None,)
         return self._clock_reading[0]
 

@@ -30,6 +30,9 @@ from hip_reflex.model.virtual_leg import HeightGains
 from hip_reflex.nodes.params import (ParameterRejected, ParamSpec, robot_model_from, ROBOT_SPECS,
                                      tick_config_from, TICK_SPECS, TickConfig)
 
+#: The IMU frame the nodes expect by default (the simulated biped's ``imu_link``).
+DEFAULT_IMU_FRAME = 'imu_link'
+
 #: The controller's LIPFM as factors on the robot model's (defaults: identified on the
 #: simulated SEA biped).
 LIPFM_SPECS: Tuple[ParamSpec, ...] = (
@@ -53,7 +56,7 @@ SHARED_SPECS: Tuple[ParamSpec, ...] = ROBOT_SPECS + LIPFM_SPECS + (
               'length of a standing window', 's', 0.05, 10.0),
     ParamSpec('margin_warn', 0.2, 'Capture margin 1 - |S0|/Phi below which a push is '
               'reported as WARN', '-', 0.0, 1.0),
-    ParamSpec('imu.frame_id', 'imu_link', 'frame_id of /imu/data; a sample in another '
+    ParamSpec('imu.frame_id', DEFAULT_IMU_FRAME, 'frame_id of /imu/data; a sample in another '
               "frame is rejected (wrong_frame); '': not checked", '-'),
     ParamSpec('imu.mounting_rpy', [0.0, 0.0, 0.0], 'Roll, pitch, yaw (ZYX) of the IMU '
               'frame in the trunk frame (x forward, y left, z up)', 'rad', -math.pi, math.pi,
@@ -92,7 +95,7 @@ class SharedConfig:
     height_gains: HeightGains
     margin_warn: float
     tick: TickConfig
-    imu_frame_id: str = 'imu_link'
+    imu_frame_id: str = DEFAULT_IMU_FRAME
     imu_mounting: Optional[Tuple[float, float, float, float]] = None
     payload: PayloadConfig = PayloadConfig()
 

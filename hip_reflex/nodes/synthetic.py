@@ -16,6 +16,7 @@ from typing import Optional, Tuple
 from hip_reflex.model.leg_kinematics import effective_lengths
 from hip_reflex.model.robot_model import RobotModel
 from hip_reflex.nodes.conversions import stamp_to_msg
+from hip_reflex.nodes.shared import DEFAULT_IMU_FRAME
 from sensor_msgs.msg import Imu, JointState
 
 
@@ -93,7 +94,7 @@ def sensor_messages(model: RobotModel, stamp: float, x: float = 0.0, x_dot: floa
     joints.effort = [0.0] * len(names)
     imu = Imu()
     imu.header.stamp = stamp_to_msg(stamp)
-    imu.header.frame_id = 'imu_link'  # the default imu.frame_id (and the simulator's)
+    imu.header.frame_id = DEFAULT_IMU_FRAME  # the default imu.frame_id (and the simulator's)
     imu.orientation.y = math.sin(0.5 * theta)
     imu.orientation.w = math.cos(0.5 * theta)
     imu.angular_velocity.y = theta_dot
