@@ -17,7 +17,12 @@ other, not together: each is measured in the graph a user runs (the
 simulator and one controller), without a third busy process on two cores.
 CPU share is CPU time over wall time (100 % = one core); medians and maxima
 over the samples.
-Budget: reflex_node <= 35 %, sim_bridge <= 50 %.
+Budget: reflex_node <= 35 %, sim_bridge <= 50 %, set on a machine where the
+echo's floor measured 23 % (:data:`FLOOR_AT_BUDGET`).  A share of one core
+depends on the core: the same code measured 1.7 times more on this
+benchmark's machine on another day.  So each share is also given as a ratio
+to the echo measured with the same executor in the same run, next to the
+budgets as ratios (35 / 23 and 50 / 23).
 
 Usage::
 
@@ -82,6 +87,10 @@ def _config(name: str) -> str:
         raise FileNotFoundError(f'config/{name} is neither installed nor in {SOURCE_ROOT}')
     return str(path)
 
+
+#: The bare echo's CPU share [%] on the machine the budgets were set on (EventsExecutor).
+FLOOR_AT_BUDGET = 23.0
+BUDGET_PCT = {'reflex_node': 35.0, 'sim_bridge': 50.0}
 
 #: The measured set-ups: the executor of reflex_node and of the bare echo beside it.
 PHASES = (('events', 'EventsExecutor (default)'),
@@ -173,11 +182,17 @@ def run(seconds: float, warmup: float, interval: float):
                              'cpu_max_pct': round(max(cpu), 1),
                              'rss_median_mb': round(statistics.median(rss), 1),
                              'rss_max_mb': round(max(rss), 1), 'samples': len(values)})
+        phase_rows = [r for r in rows if r['executor'] == executor]
+        floor = next(r['cpu_median_pct'] for r in phase_rows if r['process'] == 'bare_echo')
+        for row in phase_rows:
+            row['ratio_to_floor'] = round(row['cpu_median_pct'] / floor, 2)
     return {'title': 'CPU share and resident memory at 1 kHz (sim_bridge realtime with '
                      'reflex_node, then with a bare echo, per executor)',
             'command': 'python benchmarks/bench_resources.py ' + ' '.join(sys.argv[1:]),
             'cpu': cpu_model(), 'cores': os.cpu_count(), 'seconds': seconds,
-            'budget_pct': {'reflex_node': 35.0, 'sim_bridge': 50.0},
+            'budget_pct': BUDGET_PCT, 'floor_at_budget_pct': FLOOR_AT_BUDGET,
+            'budget_ratio_to_floor': {k: round(v / FLOOR_AT_BUDGET, 2)
+                                      for k, v in BUDGET_PCT.items()},
             'load_average_1min': round(os.getloadavg()[0], 2), 'processes': rows}
 
 
@@ -197,7 +212,9 @@ def main(argv=None) -> int:
     for row in result['processes']:
         print(f'  {row["phase"]:<32} {row["process"]:<12} CPU median '
               f'{row["cpu_median_pct"]:5.1f} % (max {row["cpu_max_pct"]:5.1f} %), RSS median '
-              f'{row["rss_median_mb"]:6.1f} MB')
+              f'{row["rss_median_mb"]:6.1f} MB, {row["ratio_to_floor"]:.2f} x the echo')
+    print(f'Budget: {result["budget_pct"]} % of a core, as ratios to the echo '
+          f'{result["budget_ratio_to_floor"]}')
     if args.json:
         args.json.write_text(json.dumps(result, indent=2))
     return 0

@@ -24,6 +24,7 @@ a message this reader does not know is still read exactly as rclpy reads it.
 
 import struct
 
+from hip_reflex.errors import InvalidInput
 from hip_reflex.estimation.samples import ImuSample, JointSample
 from hip_reflex.nodes import conversions
 from rclpy.serialization import deserialize_message
@@ -42,7 +43,7 @@ _HEADER = struct.Struct('<iII')
 _IMU_BODY = struct.Struct('<37d')
 
 
-class WireFormatError(ValueError):
+class WireFormatError(InvalidInput):
     """The bytes are not a plain-CDR message of the expected type."""
 
 
