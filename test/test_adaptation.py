@@ -334,20 +334,27 @@ def test_commander_config_refuses_bad_adaptation_settings():
         Commander(MODEL, CommanderConfig(lqr_gain=tuned_gain()), IDENTIFIED, identifier=3)
 
 
-def test_too_little_excitation_is_no_evidence_of_a_wrong_model():
+def test_thin_evidence_judges_only_a_large_departure():
     # A robot 30 % off in both gains, seen through one short bang only: a few
     # windows, far below min_excitation windows of full torque.
     log = plant_log(1.3 * A0, 1.3 * C0, W0, seconds=0.12, level=12.0)
     ident = identify(log)
     assert 3 <= ident.samples and ident.excitation < ident.config.min_excitation
-    assert ident.departure > 0.05  # the estimate did move ...
-    assert ident.significant_departure == 0.0  # ... but is not yet evidence
-    # The excitation rule alone holds it (no discount for the scatter) ...
-    assert identify(log, AdaptationConfig(significance=0.0)).significant_departure == 0.0
-    # ... and without either rule this would count as a wrong model.
-    strict = identify(log, AdaptationConfig(min_excitation=0.0, significance=0.0))
+    departure = ident.departure
+    assert departure > 0.08  # the estimate moved (the prior holds it back)
+    # On thin evidence a departure counts in full once it exceeds early_tolerance ...
+    early = identify(log, AdaptationConfig(early_tolerance=0.08))
+    assert early.significant_departure == pytest.approx(departure)
+    # ... and not at all below it, whatever model_tolerance says.
+    assert identify(log, AdaptationConfig(early_tolerance=0.5)).significant_departure == 0.0
+    # A robot 7 % off, as the nominal robot's first windows can read, is no evidence.
+    small = identify(plant_log(1.07 * A0, C0, W0, seconds=0.12, level=12.0))
+    assert small.excitation < small.config.min_excitation
+    assert small.significant_departure == 0.0
+    # Without the evidence rules the 30 % robot counts at once, at any tolerance.
+    strict = identify(log, AdaptationConfig(min_excitation=0.0, significance=0.0,
+                                            early_tolerance=0.5))
     assert strict.significant_departure == pytest.approx(strict.departure)
-    assert strict.departure > 0.05
 
 
 def test_a_departure_within_its_scatter_is_not_significant():

@@ -109,6 +109,15 @@ class AdaptationConfig:
     significance : float
         Standard errors by which a departure must exceed ``model_tolerance``
         to count [-], >= 0.
+    early_tolerance : float
+        Largest departure that does not count while the data are short of
+        that evidence (fewer than 3 windows, or less than ``min_excitation``)
+        [-], > 0.  On the nominal robot the first windows scatter by up to
+        ~7 % (``a`` x0.93-0.95, ``c`` x0.97-1.07 measured standing), so
+        ``model_tolerance`` alone closed the gate falsely; a robot 20 % off
+        reads well beyond 10 % from its first windows, and a primitive
+        planned on that model fell at a quarter of the capture limit
+        (docs/robustness.md 2.2).
     height_band : float
         Windows are fitted only while the estimated CoM height is within this
         of the robot's standing height [m], > 0: a robot settling or sagging
@@ -138,6 +147,7 @@ class AdaptationConfig:
     cold_wait: float = 0.1  # [s]
     min_excitation: float = 3.0  # [-] windows of full torque
     significance: float = 2.0  # [-] standard errors
+    early_tolerance: float = 0.10  # [-]
     height_band: float = 0.02  # [m]
     push_guard: float = 0.12  # [s]
 
@@ -146,7 +156,8 @@ class AdaptationConfig:
             raise InvalidParameter(f'AdaptationConfig.enabled must be a bool, '
                                    f'got {self.enabled!r}')
         for name in ('window', 'constancy', 'min_torque', 'prior_samples', 'prior_offset',
-                     'forget_time', 'model_tolerance', 'cold_wait', 'height_band'):
+                     'forget_time', 'model_tolerance', 'cold_wait', 'height_band',
+                     'early_tolerance'):
             object.__setattr__(self, name, _checks.real(f'AdaptationConfig.{name}',
                                                         getattr(self, name), InvalidParameter,
                                                         positive=True))
@@ -262,13 +273,16 @@ class TorqueGainIdentifier:
 
         ``max_k (|r_k - 1| - z sigma_k)`` over ``a`` and ``c`` (``r_k`` the
         ratio to the nominal gain, ``sigma_k`` its standard error, ``z`` the
-        ``significance``), and 0 while :attr:`excitation` is below
-        ``min_excitation``: the model is judged off only on enough excitation
-        and a departure that its scatter does not explain.
+        ``significance``): the model is judged off on a departure that its
+        scatter does not explain.  While the data are short of evidence
+        (fewer than 3 windows, or :attr:`excitation` below ``min_excitation``)
+        it is :attr:`departure` if that exceeds ``early_tolerance`` and 0
+        otherwise: a few windows judge only a large error.
         """
         cfg = self._cfg
         if self.samples < 3 or self.excitation < cfg.min_excitation:
-            return 0.0
+            departure = self.departure
+            return departure if departure > cfg.early_tolerance else 0.0
         ratio_a, ratio_c, _ = self.ratios
         sigma_a, sigma_c = self._sigma
         return max(0.0, abs(ratio_a - 1.0) - cfg.significance * sigma_a,
