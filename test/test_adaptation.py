@@ -407,3 +407,25 @@ def test_a_best_effort_and_the_fall_that_follows_are_never_fitted():
         if cmd.mode is not Mode.UNRECOVERABLE:
             break
     assert com.identifier.samples == 0 and com.model_trusted
+
+
+@pytest.mark.parametrize('draw', [9, 27])
+def test_a_robot_far_off_its_model_gets_no_primitive_on_thin_evidence(draw):
+    # Two fault draws (all faults, mass and CoM height up to 20 % off) that fell
+    # at a quarter of the fault-free limit with the evidence rule alone: the
+    # push comes at the cold start, when only 1-3 windows are in.
+    from dataclasses import replace
+    from hip_reflex.eval.evaluation import controller_config, Push, run_episode
+    from hip_reflex.eval.faults import FaultConfig
+    from hip_reflex.eval.faulty_plant import FaultyPlant
+
+    def play(config):
+        with FaultyPlant(FaultConfig(), np.random.default_rng(8000 + draw)) as plant:
+            return run_episode(config, Push(dx_dot=0.069), duration=4.0, seed=None,
+                               plant=plant, record=False, stop_on_recovery=0.5)
+
+    config = controller_config('closed_loop')
+    assert not play(config).fallen
+    evidence_only = replace(config, adaptation=replace(config.adaptation,
+                                                       early_tolerance=1e3))
+    assert play(evidence_only).fallen
