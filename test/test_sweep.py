@@ -15,7 +15,7 @@ import subprocess
 from hip_reflex.eval.faults import NO_FAULTS
 from hip_reflex.eval.sweep_cli import main
 from hip_reflex.eval.sweep_engine import probe_episode, run_sweep, sweep_client, SweepError
-from hip_reflex.eval.sweep_montecarlo import montecarlo_episode
+from hip_reflex.eval.sweep_montecarlo import config_of, LABELS, montecarlo_episode
 from hip_reflex.eval.sweep_store import (EPISODES_JSONL, EpisodeStore, flatten, SweepStoreError,
                                          WALL_COLUMNS)
 import pytest
@@ -137,3 +137,13 @@ def test_the_sweep_executable_is_installed_and_answers_help():
                         timeout=60)
     assert mc.returncode == 0, mc.stderr
     assert '--episodes' in mc.stdout and '--address' in mc.stdout
+
+
+def test_every_controller_key_has_a_config_and_the_payload_variant_turns_the_estimate_on():
+    for key in LABELS:
+        config_of(key)
+    assert config_of('closed_loop_payload').payload.enabled
+    assert not config_of('closed_loop').payload.enabled
+    assert config_of('closed_loop_payload').controller == config_of('closed_loop').controller
+    with pytest.raises(SweepError, match='controller'):
+        config_of('closed_loop_payloads')

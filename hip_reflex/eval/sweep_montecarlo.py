@@ -23,6 +23,7 @@ that crashed counts as not recovered.
 from dataclasses import asdict, fields, replace
 import math
 
+from hip_reflex.control.payload import PayloadConfig
 from hip_reflex.estimation.adaptation import AdaptationConfig
 from hip_reflex.eval.evaluation import controller_config, Push, run_episode
 from hip_reflex.eval.faults import FaultConfig, NO_FAULTS
@@ -37,10 +38,12 @@ __all__ = ['CONTROLLERS', 'FRACTIONS', 'LABELS', 'config_of', 'fault_config', 'l
 CONTROLLERS = ('closed_loop', 'open_loop', 'lqr', 'lqr_fixed', 'pratt')
 LABELS = {'closed_loop': 'closed-loop reflex', 'open_loop': 'open-loop primitive + LQR',
           'lqr': 'tuned LQR, adaptive', 'lqr_fixed': 'tuned LQR, fixed gain',
-          'pratt': 'Pratt + LQR', 'closed_loop_fixed': 'closed-loop reflex, no adaptation'}
+          'pratt': 'Pratt + LQR', 'closed_loop_fixed': 'closed-loop reflex, no adaptation',
+          'closed_loop_payload': 'closed-loop reflex, payload estimate on'}
 #: Controller keys that are not ``CommanderConfig.controller`` values: (controller, changes).
 VARIANTS = {'lqr_fixed': ('lqr', {'adaptation': AdaptationConfig(enabled=False)}),
-            'closed_loop_fixed': ('closed_loop', {'adaptation': AdaptationConfig(enabled=False)})}
+            'closed_loop_fixed': ('closed_loop', {'adaptation': AdaptationConfig(enabled=False)}),
+            'closed_loop_payload': ('closed_loop', {'payload': PayloadConfig(enabled=True)})}
 FRACTIONS = (0.25, 0.5, 0.65, 0.8, 0.9, 1.0)
 DURATION = 4.0  # [s]
 HOLD = 0.5  # [s] recovered for this long ends the episode
