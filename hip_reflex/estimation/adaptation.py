@@ -110,14 +110,10 @@ class AdaptationConfig:
         Standard errors by which a departure must exceed ``model_tolerance``
         to count [-], >= 0.
     early_tolerance : float
-        Largest departure that does not count while the data are short of
-        that evidence (fewer than 3 windows, or less than ``min_excitation``)
-        [-], > 0.  On the nominal robot the first windows scatter by up to
-        ~7 % (``a`` x0.93-0.95, ``c`` x0.97-1.07 measured standing), so
-        ``model_tolerance`` alone closed the gate falsely; a robot 20 % off
-        reads well beyond 10 % from its first windows, and a primitive
-        planned on that model fell at a quarter of the capture limit
-        (docs/robustness.md 2.2).
+        Largest departure that does not count while the data are short of that
+        evidence (fewer than 3 windows, or below ``min_excitation``) [-], > 0:
+        the nominal robot's first windows scatter by up to ~7 %, a robot 20 %
+        off reads beyond 10 % and fell on a primitive (docs/robustness.md 2.2).
     height_band : float
         Windows are fitted only while the estimated CoM height is within this
         of the robot's standing height [m], > 0: a robot settling or sagging
