@@ -60,9 +60,8 @@ from rclpy.exceptions import InvalidHandle
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
 
-#: What reading a message may raise: the reader's WireFormatError (an InvalidInput,
-#: a ValueError),
-#: and rclpy's RMWError (a RuntimeError) from the fallback's deserialization.
+#: What reading a message may raise: the reader's WireFormatError (a ValueError) and
+#: rclpy's RMWError (a RuntimeError) from the fallback's deserialization.
 _UNREADABLE = (ValueError, TypeError, AttributeError, IndexError, RuntimeError)
 
 
