@@ -20,9 +20,14 @@ from rclpy.time import Time
 from std_msgs.msg import Float64MultiArray
 
 
+def seconds(sec: int, nanosec: int) -> float:
+    """Return a stamp's ``sec`` and ``nanosec`` as seconds [s] (every reader's one rule)."""
+    return sec + nanosec * 1e-9
+
+
 def stamp_to_seconds(stamp) -> float:
     """Return a ``builtin_interfaces/Time`` as seconds [s]."""
-    return stamp.sec + stamp.nanosec * 1e-9
+    return seconds(stamp.sec, stamp.nanosec)
 
 
 def stamp_to_msg(seconds: float):

@@ -63,7 +63,8 @@ def _aligned(pos, size):
 def _header(data):
     """Read a ``std_msgs/Header``; return (stamp [s], frame_id, position after it)."""
     sec, nanosec, length = _HEADER.unpack_from(data, _ORIGIN)
-    return sec + nanosec * 1e-9, _text(data, _ORIGIN + 12, length), _ORIGIN + 12 + length
+    return (conversions.seconds(sec, nanosec), _text(data, _ORIGIN + 12, length),
+            _ORIGIN + 12 + length)
 
 
 def _text(data, pos, length):
