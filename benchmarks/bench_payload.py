@@ -107,8 +107,11 @@ def main():
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--payload', choices=('on', 'off', 'default'), default='default',
                         help='the online payload estimate; default: as deployed')
-    parser.add_argument('--window-time', type=float, default=None)
-    parser.add_argument('--blend-time', type=float, default=None)
+    parser.add_argument('--bandwidth', type=float, default=None,
+                        help="the observer's double pole -p [1/s]")
+    parser.add_argument('--offset-bandwidth', type=float, default=None,
+                        help="the CoM offset's observer pole [1/s]")
+    parser.add_argument('--no-rest-start', action='store_true')
     parser.add_argument('--recovery-seeds', type=int, default=0,
                         help='instead: recovery times [s] of the nominal robot in the '
                              'protocol of bench_recovery.py over this many seeds')
@@ -118,9 +121,12 @@ def main():
     from sim_bridge.plant import BipedPlant
     changes = {}
     if args.payload != 'default':
-        times = {k: v for k, v in (('window_time', args.window_time),
-                                   ('blend_time', args.blend_time)) if v is not None}
-        changes['payload'] = PayloadConfig(enabled=args.payload == 'on', **times)
+        tuning = {'rest_start': not args.no_rest_start}
+        if args.bandwidth is not None:
+            tuning['bandwidth'] = args.bandwidth
+        if args.offset_bandwidth is not None:
+            tuning['offset_bandwidth'] = args.offset_bandwidth
+        changes['payload'] = PayloadConfig(enabled=args.payload == 'on', **tuning)
     if args.recovery_seeds:
         recovery(args, changes)
         return

@@ -32,12 +32,13 @@
     height_hold:
       stiffness: 400.0        # [1/s^2]
       damping: 40.0           # [1/s]
-    # Standing law: an unmodelled payload's CoM bias and torque, learnt while
-    # standing (hip_reflex.control.payload; docs/control.md). Off: not yet
-    # within 0.01 rad under every payload case, and it shifts the nominal rest.
+    # Standing law: an unmodelled payload's CoM offset and the torque that holds
+    # the trunk, a disturbance observer (hip_reflex.control.payload;
+    # docs/control.md 7). Off by default: see docs/control.md 7 for what it costs.
     payload:
       enabled: false
-      window_time: 0.5        # [s] standing window of the estimate
+      bandwidth: 8.0          # [1/s] the hold torque observer's double pole
+      offset_bandwidth: 1.0   # [1/s] the CoM offset observer's (angular momentum)
     margin_warn: 0.2          # [-] WARN when 1 - |S0|/Phi is below this
     # The IMU: its frame (samples in another frame are rejected; '' = not checked)
     # and its mounting on the trunk, roll/pitch/yaw of the IMU frame in the trunk

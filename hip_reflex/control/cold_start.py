@@ -52,20 +52,22 @@ class ColdStart:
             return True
         return False
 
-    def ready(self, now: float, state, omega: float, phi: float) -> Optional[DisturbanceEvent]:
+    def ready(self, now: float, state, initial, omega: float,
+              phi: float) -> Optional[DisturbanceEvent]:
         """
         Return the deferred push re-stated at ``now``, or None to keep waiting.
 
         Ready once the identifier has ``cold_samples`` windows more than at the
         push or ``cold_wait`` has passed; the plan starts from the current state
-        (``S = omega x + x_dot``, recoverable if ``|S| < phi``: the model in use).
+        ``initial`` (a LipfmState: ``state``'s, with the CoM the Commander
+        corrects; ``S = omega x + x_dot``, recoverable if ``|S| < phi``: the model
+        in use).
         """
         event, samples = self._deferred
         cfg = self._identifier.config
         if (self._identifier.samples < samples + cfg.cold_samples
                 and now - event.stamp < cfg.cold_wait):
             return None
-        initial = state.lipfm_state()
         s0 = omega * initial.x + initial.x_dot
         return replace(event, stamp=state.stamp, state=state, initial=initial, s0=s0,
                        recoverable=abs(s0) < phi, margin=1.0 - abs(s0) / phi)

@@ -49,6 +49,7 @@ The output is always finite, ``|tau| <= tau_max`` and every effort within its
 joint limit.
 """
 
+from dataclasses import replace
 import math
 from typing import Optional, Tuple
 
@@ -227,9 +228,16 @@ class Commander:
         return -limit if tau < -limit else (limit if tau > limit else tau)
 
     def _start_follower(self, stamp, initial, event):
-        """Plan with a new follower from ``initial`` (a LipfmState) at ``stamp``."""
-        follower = self._kind.make(self._params, self._plan_params, self._gain,
-                                   self._config, self._lqr_of)
+        """
+        Plan with a new follower from ``initial`` (a LipfmState) at ``stamp``.
+
+        ``initial`` is about the corrected CoM (as the detector's events are);
+        the plan gets what the payload's hold leaves, ``headroom (tau_max - |tau_h|)``.
+        """
+        plan, hold = self._plan_params, abs(self._payload.hold)
+        if hold > 0.0:
+            plan = replace(plan, tau_max=plan.tau_max * (1.0 - hold / self._tau_max))
+        follower = self._kind.make(self._params, plan, self._gain, self._config, self._lqr_of)
         self._orbit = None
         primitive, reason = follower.begin(stamp, initial, event)
         if primitive is None:
@@ -311,8 +319,14 @@ class Commander:
         # The LIPFM of the gains: fresh data, near the standing height (not settling at
         # start-up, not on the ground), not the best effort of a robot beyond capture.
         fed = (cmd.mode not in (Mode.STALE, Mode.UNRECOVERABLE) and state is not None
-               and finite_state(state))
-        if gate.observe(state if fed else None, cmd.tau):
+               and finite_state(state) and self._payload.settled(now))
+        if fed:  # the flywheel's torque, about the corrected CoM: a payload is no torque gain
+            payload = self._payload
+            fitted = gate.observe(state, cmd.tau - payload.hold_at(state.theta),
+                                  payload.corrected(state))
+        else:
+            fitted = gate.observe(None, cmd.tau)
+        if fitted:
             self._adapt()
         return cmd
 
@@ -330,35 +344,40 @@ class Commander:
             self._cold.clear()
             self._handed_over = False
             self._reason = stale
+            self._payload.commanded(None)
             hold = self._guard.hold_state
             return Command(now, Mode.STALE, 0.0,
                            command_efforts(self._model, 0.0, hold, NO_FEEDBACK), self._reason)
         if self._mode is Mode.STALE:
             self._mode = Mode.STANDING
             self._reason = 'sensors back: LQR'
+        payload = self._payload
+        payload.observe(now, state, self._params,  # with the last tick's command
+                        fit=self._mode is Mode.STANDING and self._orbit is None)
 
         if event is not None:
             self._cold.clear()
             if self._gate.identifier is not None:
                 self._gate.pause(event.stamp)  # the push's force is no torque gain
+            self._payload.rewind(event.stamp)  # nor a payload
             self._plan(event)
         elif self._cold.pending:
-            ready = self._cold.ready(now, state, self._omega, self._params.phi)
+            ready = self._cold.ready(now, state, self._payload.lipfm_state(state), self._omega,
+                                     self._params.phi)
             if ready is not None:
                 self._plan(ready)
 
         if (self._handed_over and self._mode is Mode.STANDING and event is None
                 and self._reentries < _MAX_REENTRIES
-                and abs(self._omega * state.x + state.x_dot) > cfg.closed_loop.reenter_s):
+                and abs(payload.stable_offset(state, self._omega)) > cfg.closed_loop.reenter_s):
             self._reentries += 1
             # Hysteresis of the closed-loop hand-over: far off the orbit again.
-            self._start_follower(now, state.lipfm_state(), None)
+            self._start_follower(now, payload.lipfm_state(state), None)
 
         tau = None
         if self._mode is Mode.PRIMITIVE:
             follower = self._follower
-            tau = follower.torque(now, (state.x, state.x_dot, state.theta, state.theta_dot),
-                                  self._ticks.period)
+            tau = follower.torque(now, payload.corrected(state), self._ticks.period)
             self._primitive, self._start = follower.primitive, follower.start_stamp
             self._reason = follower.reason
             if tau is None:  # handed over to the LQR
@@ -371,14 +390,15 @@ class Commander:
                 self._primitive = None
                 self._start = None
             else:
-                tau = self._clip(tau)
+                tau = self._clip(tau + payload.hold_at(state.theta))
         elif self._mode is Mode.UNRECOVERABLE:
-            s = self._omega * state.x + state.x_dot
+            s = payload.stable_offset(state, self._omega)
             if abs(s) < cfg.unrecoverable_exit_s:
                 self._mode = Mode.STANDING
                 self._reason = f'|S| = {abs(s):.3g} m/s captured: LQR'
             else:
                 tau = math.copysign(self._tau_max, s)
+                payload.commanded(None)  # the best effort: no observation of it
                 return Command(now, Mode.UNRECOVERABLE, tau,
                                self._efforts(tau, state), self._reason, step_required=True)
         if tau is None:
@@ -386,25 +406,31 @@ class Commander:
                 self._mode = Mode.STANDING
             tau = self._standing_torque(now, state)
             return Command(now, Mode.STANDING, tau, self._efforts(tau, state), self._reason)
+        payload.commanded(tau)
         return Command(now, Mode.PRIMITIVE, tau, self._efforts(tau, state), self._reason,
                        primitive=self._primitive, primitive_start=self._start)
 
+    def com_offset_for(self, state: Optional[EstimatedState]) -> float:
+        """Return the payload's ``b`` [m] for the detector (a first sample starts it)."""
+        payload = self._payload
+        payload.start(state)
+        return payload.offset
+
     @property
-    def payload(self) -> Tuple[float, float, float]:
-        """Return the payload estimate ``(b0, p_x, p_z)`` [m] (:mod:`.payload`)."""
-        est = self._payload
-        return est.offset, est.p_x, est.p_z
+    def payload(self) -> Tuple[float, float]:
+        """Return the payload estimate: the CoM offset ``b`` [m], the hold ``tau_h`` [N m]."""
+        return self._payload.offset, self._payload.hold
 
     def _standing_torque(self, now, state) -> float:
         """
         Return the LQR torque [N m]: on the orbit tail after a hand-over, else plain.
 
         Both on the state corrected by the payload estimate, with its holding
-        torque fed forward; the estimate then learns from this tick.
+        torque fed forward.
         """
         payload = self._payload
         corrected = payload.corrected(state)
-        hold = payload.feedforward(state.theta, self._params)
+        hold = payload.hold_at(state.theta)
         tau = None
         if self._orbit is not None:
             tau = self._orbit.torque(now, corrected, self._gain, self._omega, self._tau_max,
@@ -414,7 +440,7 @@ class Commander:
         if tau is None:
             tau = saturated_law(self._gain, corrected.x, corrected.x_dot, state.theta,
                                 state.theta_dot, self._tau_max, hold)
-        payload.update(self._ticks.period, state, tau, abs(tau) >= self._tau_max, self._params)
+        payload.commanded(tau)
         return tau
 
     def _efforts(self, tau, state):

@@ -212,7 +212,7 @@ def integral_eigenvalues(params, gain, integral_gain):
 
 def saturated_law(gain, x, x_dot, theta, theta_dot, tau_max, bias=0.0):
     """
-    Saturated LQR law ``tau = clip(bias - K s, -tau_max, tau_max)`` [N m] on plain floats.
+    Saturated LQR law ``tau = bias + clip(-K s, +-(tau_max - |bias|))`` [N m] on plain floats.
 
     The kernel of :func:`lqr_torque` without its input validation (numpy, tens
     of microseconds), for control paths where ``K`` was validated once when it
@@ -228,8 +228,10 @@ def saturated_law(gain, x, x_dot, theta, theta_dot, tau_max, bias=0.0):
     tau_max : float
         Torque limit [N m], ``> 0``.
     bias : float
-        A torque added before the clip [N m] (the pitch integral's,
-        :mod:`hip_reflex.control.payload`).
+        A torque held under the feedback [N m], ``|bias| <= tau_max`` (the
+        payload's hold, :mod:`hip_reflex.control.payload`).  The feedback gets
+        the same limit both ways, what the bias leaves: a robot whose hold
+        spends 6 of 20 N m brakes with 14 N m, so it may not push with 26.
 
     Returns
     -------
@@ -237,10 +239,11 @@ def saturated_law(gain, x, x_dot, theta, theta_dot, tau_max, bias=0.0):
         The hip torque, ``|tau| <= tau_max``.
 
     """
-    tau = bias - (gain[0] * x + gain[1] * x_dot + gain[2] * theta + gain[3] * theta_dot)
-    if not math.isfinite(tau):
+    tau = -(gain[0] * x + gain[1] * x_dot + gain[2] * theta + gain[3] * theta_dot)
+    if not math.isfinite(tau) or not math.isfinite(bias):
         return 0.0
-    return tau_max if tau > tau_max else (-tau_max if tau < -tau_max else tau)
+    limit = tau_max - abs(bias)
+    return bias + (limit if tau > limit else (-limit if tau < -limit else tau))
 
 
 def lqr_torque(gain, state, tau_max):

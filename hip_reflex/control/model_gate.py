@@ -66,18 +66,24 @@ class ModelGate:
         """Pause the identification at a push (its force is no torque gain)."""
         self._identifier.pause(stamp)
 
-    def observe(self, state, tau: float) -> bool:
+    def observe(self, state, tau: float, corrected=None) -> bool:
         """
         Feed one tick to the identifier; return True if a window was fitted.
 
         ``state`` None: the tick may not be fed (stale, best effort, not
         finite); a state off the standing height (settling at start-up, on the
         ground) is not fed either.  A tick not fed interrupts the windows.
+        ``tau`` [N m] is the torque that turns the flywheel and ``corrected``
+        the LIPFM state ``(x, x_dot, theta, theta_dot)`` about the CoM (the
+        payload estimate's hold taken off the command, its correction of the
+        state; :mod:`hip_reflex.control.payload`; None: ``state``'s): a payload
+        is not a torque gain.
         """
         ident = self._identifier
         if state is not None and abs(state.z - self._com_height) <= ident.config.height_band:
-            return ident.update(state.stamp, (state.x, state.x_dot, state.theta,
-                                              state.theta_dot), tau)
+            if corrected is None:
+                corrected = (state.x, state.x_dot, state.theta, state.theta_dot)
+            return ident.update(state.stamp, tuple(corrected), tau)
         ident.interrupt()  # no window may span a tick that was not fed
         return False
 

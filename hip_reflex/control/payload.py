@@ -1,5 +1,5 @@
 """
-The standing law's online payload estimate: the CoM bias and the holding torque.
+The standing law's payload estimate: a disturbance observer on the LIPFM.
 
 A trunk heavier or lighter than the model, or a payload whose CoM is off the
 hip axis, biases the estimated CoM ``x`` (the estimator weighs the links with
@@ -9,60 +9,56 @@ with the tuned gain ``K_x / K_theta ~ 49`` m/rad a bias of 1 mm costs
 0.05 rad, and a 3 cm payload offset (a 2.8 cm bias) would need 40 N m of
 the 20 N m to cancel (docs/control.md).  Integral action on the pitch alone,
 with the tuned ``K``, cannot be faster than poles at about -1 1/s
-(:func:`hip_reflex.control.lqr.integral_eigenvalues`) and did not remove
-these leans within 3 s (docs/control.md has the numbers).
+(:func:`hip_reflex.control.lqr.integral_eigenvalues`), and a model of the
+payload fitted to standing windows needed about 2 s of standing before its
+first window (docs/control.md, section 7, has both measured).
 
-A continuous filter of ``x`` at rest plus a pitch integral (``b_dot = (x -
-b) / T_b``, ``tau_h_dot = -K_theta theta / T_i``) is no faster either (its
-best linear poles, at ``T_b = T_i = 2`` s, are at -0.52 1/s) and shifted the
-nominal robot's rest after a push by up to 0.09 rad.
+This module estimates the payload as two constant accelerations that the
+LIPFM (paper section 3) does not have,
 
-This estimate models the payload instead.  With the trunk's CoM at ``c``
-in the trunk frame, the true CoM is ``x_true = x + b0 + d(theta)`` with
-``d(theta) = p_x cos(theta) + p_z sin(theta)`` (``p = m_trunk c / m``) and
-``b0`` what the model's masses misplace, and the trunk's weight pulls on the
-hip with ``tau_hold = -m g d(theta)``.  Over a window of ``T = window_time``
-in which the robot stands (the Commander STANDING, ``|theta_dot| <
-rate_gate``, ``|x_dot| < velocity_gate``, the command unsaturated; it may
-wobble) the LIPFM, ``J theta_ddot = tau - tau_hold`` and ``x_ddot = omega^2
-x_true - (tau - tau_hold) / (m z0)`` (the torque that holds the payload
-pushes nothing on the ground), gives the window's mean holding torque and
-mean true CoM,
+    x_ddot = omega^2 x - tau / (m z0) + d_x,
+    theta_ddot = tau / J + d_theta,
 
-    mean tau_hold = mean tau - J Delta theta_dot / T,
-    mean x_true = (Delta x_dot / T + (mean tau - mean tau_hold) / (m z0)) / omega^2;
+with one observer per channel on the measured rate ``v`` (``x_dot``,
+``theta_dot``) and the command of the previous tick,
 
-``p`` is the least-squares fit of ``-tau_hold / (m g)`` on ``(cos, sin)`` of
-the windows' mean pitch (prior ``p_z = 0`` with the weight of
-``prior_windows`` windows: a robot that only ever stood upright does not
-tell ``p_z``, and one window at a lean split a fore offset into both) and
-``b0 = mean x_true - mean x - d(mean theta)``.  The
-standing law is the LQR on the corrected state with the weight's torque fed
-forward,
+    v_hat_dot = f(x, tau) + d_hat + 2 p (v - v_hat),    d_hat_dot = p^2 (v - v_hat),
 
-    tau = clip(-m g d(theta) - K (x + b0 + d, x_dot + d'(theta) theta_dot, theta, theta_dot)),
+whose error dynamics have a double pole at ``-p`` (``p = bandwidth``),
+independent of the LQR's.  Where the robot can rest, ``x_ddot = theta_ddot =
+0`` at ``theta = 0``, which gives the torque that holds the trunk and the CoM's
+offset from where the estimator puts it,
 
-which is the plain LQR for ``b0 = p = 0``.  Its terms reach each window's
-values with the time constant ``blend_time`` (no torque step); ``|b0| <=
-offset_limit``, ``|p| <= offset_limit``.  A window's ``b0`` scatters by
-about 0.5 mm on the nominal robot, which the pitch turns into 0.03 rad:
-``b0`` follows the windows within 0.1 rad of upright only, and only where
-they differ by more than ``offset_deadband``, and the last millimetres are the pitch's integral,
-``b_trim_dot = trim_rate theta`` (``|b_trim| <= trim_limit``, added to
-``b0``) while the robot is near rest (half the gates): with the tuned gain
-the LQR augmented with the pitch integral, whose slowest poles
-``trim_rate = 0.01`` m/(rad s) puts at -0.97 +- 0.57j 1/s, the fastest a
-fixed ``K`` allows (:func:`hip_reflex.control.lqr.integral_eigenvalues`).
-During a primitive, the best effort and stale sensors all is frozen; the
-estimate is kept through the Commander's ``reset`` (what it learnt is of the
-robot).
+    tau_h = -J d_theta,    b = (d_x - tau_h / (m z0)) / omega^2,
+
+and the standing law is the LQR about that rest, ``tau = clip(tau_h - K (x +
+b, x_dot, theta, theta_dot))``: the plain LQR for ``d = 0``, offset-free for
+any constant ``d`` (the separation principle keeps the LQR's poles and adds
+the observer's).  It also absorbs what else is constant or slow and off the
+model: a CoM above the hip (``d`` then moves with the pitch, and the observer
+follows it at its bandwidth), a mass error, a joint offset.
+
+A push is no payload: the observer sees its velocity step as a short, large
+disturbance until the detector fires.  On a push event
+(:meth:`PayloadEstimate.rewind`) the estimate goes back to what it was
+``rewind`` seconds before the event, and it is frozen (not observed) while a
+primitive, the best effort or stale sensors command; it resumes with the
+measured rates as its starting point, and it outlives the Commander's
+``reset`` (what it learnt is of the robot).
+
+At start-up the observer has seen nothing.  A robot that starts at rest
+(``|x_dot|``, ``|theta_dot|`` below the gates, ``|theta|`` small: the
+simulator's reset, a robot lowered from its gantry) has its CoM over the
+feet, so with ``rest_start`` the first estimate is ``b = -x``.
 """
 
+from collections import deque
 from dataclasses import dataclass
 import math
-from typing import NamedTuple
+from typing import NamedTuple, Optional
 
 from hip_reflex.errors import InvalidParameter
+from hip_reflex.model.lipfm import LipfmState
 
 __all__ = ['CorrectedState', 'PayloadConfig', 'PayloadEstimate']
 
@@ -75,59 +71,76 @@ class PayloadConfig:
     Attributes
     ----------
     enabled : bool
-        Estimate and apply ``b0`` and ``p`` (False: the plain LQR).
-    window_time : float
-        Length of a standing window [s], > 0.
-    blend_time : float
-        Time constant with which ``b0`` and ``p`` reach their targets [s], > 0.
+        Estimate and apply ``b`` and ``tau_h`` (False: the plain LQR).
+    bandwidth : float
+        ``p``, the observer's double pole is at ``-p`` [1/s], > 0.
     offset_limit : float
-        Bound of ``|b0|`` and of ``|p_x|``, ``|p_z|`` [m], > 0.
-    prior_windows : float
-        Weight of the prior ``p_z = 0`` in windows, > 0 (``p_x``: 0.001).
-    offset_deadband : float
-        A window's ``b0`` moves its target if it is this far off [m], > 0.
-    trim_rate : float
-        ``c`` of the trim ``b_trim_dot = -c theta`` [m / (rad s)], > 0.
-    trim_limit : float
-        Bound of ``|b_trim|`` [m], > 0.
+        Bound of ``|b|`` [m], > 0.
+    hold_limit : float
+        Bound of ``|tau_h|`` as a fraction of the torque limit, in (0, 1].
+    rewind : float
+        On a push event, the estimate from this long before the event [s], > 0.
+    rest_start : bool
+        A first sample at rest reads its ``x`` as the bias (``b = -x``).
     rate_gate : float
-        ``|theta_dot|`` [rad/s] below which the robot stands, > 0.
+        ``|theta_dot|`` [rad/s] below which the robot is at rest, > 0.
     velocity_gate : float
-        ``|x_dot|`` [m/s] below which the robot stands, > 0.
+        ``|x_dot|`` [m/s] below which the robot is at rest, > 0.
+    pitch_gate : float
+        ``|theta|`` [rad] beyond which nothing is observed (the LIPFM is
+        linearised at the upright), > 0.
 
     """
 
     enabled: bool = False
-    window_time: float = 0.5  # [s]
-    blend_time: float = 0.2  # [s]
+    bandwidth: float = 8.0  # [1/s]
+    offset_bandwidth: float = 1.0  # [1/s]
     offset_limit: float = 0.06  # [m]
-    prior_windows: float = 20.0  # [-]
-    offset_deadband: float = 0.002  # [m]
-    trim_rate: float = 0.01  # [m / (rad s)]
-    trim_limit: float = 0.005  # [m]
+    hold_limit: float = 0.5  # [-]
+    rewind: float = 0.1  # [s]
+    fit_time: float = 2.0  # [s]
+    fit_prior: float = 1e-5  # [rad^2]
+    settle_time: float = 1.0  # [s]
+    rest_start: bool = True
     rate_gate: float = 0.3  # [rad/s]
     velocity_gate: float = 0.05  # [m/s]
+    pitch_gate: float = 0.3  # [rad]
 
     def __post_init__(self):
         """Validate every field (InvalidParameter names the bad one)."""
-        if not isinstance(self.enabled, bool):
-            raise InvalidParameter(f'PayloadConfig.enabled must be a bool, got {self.enabled!r}')
-        for name in ('window_time', 'blend_time', 'offset_limit', 'prior_windows',
-                     'offset_deadband', 'trim_rate', 'trim_limit',
-                     'rate_gate', 'velocity_gate'):
+        for name in ('enabled', 'rest_start'):
+            if not isinstance(getattr(self, name), bool):
+                raise InvalidParameter(f'PayloadConfig.{name} must be a bool, '
+                                       f'got {getattr(self, name)!r}')
+        for name in ('bandwidth', 'offset_bandwidth', 'offset_limit', 'hold_limit', 'rewind',
+                     'fit_time', 'fit_prior', 'settle_time',
+                     'rate_gate', 'velocity_gate', 'pitch_gate'):
             value = getattr(self, name)
             if (isinstance(value, bool) or not isinstance(value, (int, float))
                     or not math.isfinite(value) or value <= 0.0):
                 raise InvalidParameter(f'PayloadConfig.{name} must be finite and > 0, '
                                        f'got {value!r}')
-
-
-#: |mean pitch| [rad] of a window whose ``b0`` counts (at a lean the LIPFM is off).
-_UPRIGHT = 0.1
+        if self.hold_limit > 1.0:
+            raise InvalidParameter(f'PayloadConfig.hold_limit must be <= 1, '
+                                   f'got {self.hold_limit!r}')
 
 
 def _clip(value, limit):
     return limit if value > limit else (-limit if value < -limit else value)
+
+
+#: ``|theta|`` [rad] of a first sample that ``rest_start`` reads as upright.
+_UPRIGHT = 0.1
+
+#: The observer's bandwidth at the first sample, in ``bandwidth``; down to 1 over
+#: ``settle_time`` (a Kalman filter's gain falls the same way from a wide prior).
+_START_GAIN = 3.0
+
+#: Longest gap between two observed ticks [s]; after a longer one the observer restarts.
+_MAX_GAP = 0.02
+
+#: Spacing of the kept estimates that :meth:`PayloadEstimate.rewind` goes back to [s].
+_HISTORY_STEP = 0.01
 
 
 class CorrectedState(NamedTuple):
@@ -141,21 +154,20 @@ class CorrectedState(NamedTuple):
 
 class PayloadEstimate:
     """
-    The payload's CoM terms ``b0``, ``p = (p_x, p_z)`` [m] of the standing LQR.
+    The standing law's payload observer: ``b0``, ``p_x``, ``p_z`` [m].
 
     Parameters
     ----------
     config : PayloadConfig
-        Windows, time constants, bounds and gates.
+        Bandwidths, bounds, rewind and gates.
 
     Attributes
     ----------
     offset : float
-        ``b0`` in use, the windows' part plus the trim [m].
+        ``b``, where the CoM is off the estimate's ``x`` at the upright [m].
     p_x, p_z : float
-        ``p`` in use [m].
-    windows : int
-        Windows so far.
+        The trunk CoM's offset from the hip, fore and up, times ``m_trunk / m``
+        [m]: ``d(theta) = p_x cos(theta) + p_z sin(theta)``.
 
     """
 
@@ -163,113 +175,199 @@ class PayloadEstimate:
         if not isinstance(config, PayloadConfig):
             raise InvalidParameter(f'config must be a PayloadConfig, got {config!r}')
         self._config = config
-        self.coarse = self.trim = self.p_x = self.p_z = 0.0
-        self._target = (0.0, 0.0, 0.0)  # b0 (windows' part), p_x, p_z
-        # Normal equations of the fit of p, with the prior p = 0.
-        self._normal = [1e-3, 0.0, config.prior_windows]  # A = [[a, b], [b, c]]
-        self._rhs = [0.0, 0.0]
-        self.windows = 0
-        self._clear_window()
+        self.offset = self.p_x = self.p_z = 0.0
+        self._weight = 0.0  # m g of the model observed with [N]
+        self._v = None  # the observer's (w, theta_dot); None: restart on the next tick
+        self._last = None  # stamp of the last observed tick [s]
+        self._tau = 0.0  # the last standing command [N m]
+        self._started = False  # observed a first tick
+        self._since = None  # stamp of the first sample [s]
+        self._history = deque(maxlen=int(math.ceil(config.rewind / _HISTORY_STEP)) + 2)
+        self._d = 0.0  # the observer's d(theta) of this tick [m]
+        # The (cos, sin) regressors through the observer's response, from 0 as d starts.
+        self._f1, self._f2 = [0.0, 0.0], [0.0, 0.0]
+        self._normal = [0.0] * 5  # of the fit of p_z: uu, uv, vv, ud, vd
 
     @property
-    def offset(self) -> float:
-        """Return ``b0`` in use [m]."""
-        return self.coarse + self.trim
+    def hold(self) -> float:
+        """Return the torque that holds the trunk at the upright, ``-m g p_x`` [N m]."""
+        return self.hold_at(0.0)
 
-    def weight(self, theta: float) -> float:
-        """Return ``d(theta) = p_x cos(theta) + p_z sin(theta)`` [m]."""
-        return self.p_x * math.cos(theta) + self.p_z * math.sin(theta)
+    def settled(self, now: float) -> bool:
+        """
+        Return whether the estimate has had ``settle_time`` since its first sample.
+
+        Off: always.  Until then the online identification is not fed: the
+        hold the observer has not learnt yet would read as a torque gain.
+        """
+        if not self._config.enabled:
+            return True
+        return self._since is not None and now - self._since >= self._config.settle_time
+
+    def hold_at(self, theta: float) -> float:
+        """Return the torque that holds the trunk at pitch ``theta``, ``-m g d(theta)`` [N m]."""
+        if not (self.p_x or self.p_z):
+            return 0.0
+        return -self._weight * (self.p_x * math.cos(theta) + self.p_z * math.sin(theta))
 
     def corrected(self, state) -> CorrectedState:
-        """Return the state with the payload's CoM: ``x + b0 + d``, ``x_dot + d' theta_dot``."""
-        if not self._config.enabled:  # off, nothing is learnt: no trigonometry on the tick
-            return CorrectedState(state.x, state.x_dot, state.theta, state.theta_dot)
+        """Return the state about the CoM: ``x + b + d(theta) - d(0)``, its rate."""
+        p_x, p_z = self.p_x, self.p_z
+        if not (p_x or p_z):
+            return CorrectedState(state.x + self.offset, state.x_dot, state.theta,
+                                  state.theta_dot)
         c, s = math.cos(state.theta), math.sin(state.theta)
-        d = self.p_x * c + self.p_z * s
-        d_rate = (self.p_z * c - self.p_x * s) * state.theta_dot
-        return CorrectedState(state.x + self.offset + d, state.x_dot + d_rate, state.theta,
-                              state.theta_dot)
+        return CorrectedState(state.x + self.offset + p_x * (c - 1.0) + p_z * s,
+                              state.x_dot + (p_z * c - p_x * s) * state.theta_dot,
+                              state.theta, state.theta_dot)
 
-    def feedforward(self, theta: float, params) -> float:
-        """Return the torque that holds the payload's weight, ``-m g d(theta)`` [N m]."""
-        if not self._config.enabled:
-            return 0.0
-        return -params.mass * params.gravity * self.weight(theta)
+    def stable_offset(self, state, omega: float) -> float:
+        """Return ``S = omega x + x_dot`` [m/s] of :meth:`corrected` (paper Eq. 6)."""
+        c = self.corrected(state)
+        return omega * c.x + c.x_dot
 
-    def _clear_window(self):
-        self._span = self._sum_x = self._sum_tau = self._sum_theta = 0.0
-        self._first = None
+    def lipfm_state(self, state) -> LipfmState:
+        """Return :meth:`corrected` as a LipfmState (what a plan starts from)."""
+        return LipfmState(*self.corrected(state))
 
-    def update(self, dt: float, state, tau: float, saturated: bool, params) -> None:
+    def _at_rest(self, state):
+        cfg = self._config
+        return abs(state.x_dot) < cfg.velocity_gate and abs(state.theta_dot) < cfg.rate_gate
+
+    def start(self, state) -> None:
         """
-        Blend towards the targets, and measure a window, with this STANDING tick.
+        Take the first sample (no-op after it): at rest and upright, ``b = -x``.
+
+        A robot that starts at rest has its CoM over the feet (``rest_start``);
+        the detector asks before the first command (:meth:`Commander.com_offset_for`).
+        """
+        if self._started or state is None:
+            return
+        cfg = self._config
+        if not (cfg.enabled and math.isfinite(state.x) and math.isfinite(state.x_dot)
+                and math.isfinite(state.theta) and math.isfinite(state.theta_dot)):
+            return
+        self._started = True
+        self._since = state.stamp
+        if cfg.rest_start and self._at_rest(state) and abs(state.theta) < _UPRIGHT:
+            self.offset = _clip(-state.x, cfg.offset_limit)
+            self._keep(state.stamp)
+
+    def observe(self, now: float, state, params, fit: bool = True) -> None:
+        """
+        Update the estimate with this STANDING tick's state, before its command.
 
         Parameters
         ----------
-        dt : float
-            The tick's period [s] (outside ``(0, 1)`` s: no step).
+        now : float
+            The tick's time [s].
         state : EstimatedState
             The estimate (``x``, ``x_dot``, ``theta``, ``theta_dot``).
-        tau : float
-            The tick's command [N m].
-        saturated : bool
-            The command was at the torque limit (no window then).
         params : LipfmParams
-            The model in use (``m``, ``z0``, ``omega``, ``J``, ``g``).
+            The model in use (``m``, ``z0``, ``omega``, ``J``, ``g``, ``tau_max``).
+        fit : bool
+            Also fit ``p_z`` (the Commander: standing, and settled).
 
         """
         cfg = self._config
-        if not cfg.enabled or not 0.0 < dt < 1.0:
+        if not cfg.enabled:
             return
-        step = min(dt / cfg.blend_time, 1.0)
-        target = self._target
-        self.coarse += step * (target[0] - self.coarse)
-        self.p_x += step * (target[1] - self.p_x)
-        self.p_z += step * (target[2] - self.p_z)
-        if not (math.isfinite(state.x) and math.isfinite(state.theta) and math.isfinite(tau)):
-            self._clear_window()
+        values = (state.x, state.x_dot, state.theta, state.theta_dot)
+        if not all(math.isfinite(v) for v in values) or abs(state.theta) > cfg.pitch_gate:
+            self._v = None
             return
-        if (not saturated and abs(state.theta_dot) < 0.5 * cfg.rate_gate
-                and abs(state.x_dot) < 0.5 * cfg.velocity_gate):
-            self.trim = _clip(self.trim + cfg.trim_rate * state.theta * dt, cfg.trim_limit)
-        if (saturated or not abs(state.theta_dot) < cfg.rate_gate
-                or not abs(state.x_dot) < cfg.velocity_gate):
-            self._clear_window()
+        self.start(state)
+        self._weight = params.mass * params.gravity
+        m_z0 = params.mass * params.com_height
+        # The angular momentum about the feet over m z0, w = x_dot + J theta_dot / (m z0):
+        # w_dot = omega^2 x_true holds no torque, so b is observed without the hold.
+        w = state.x_dot + params.inertia * state.theta_dot / m_z0
+        dt = None if self._last is None else now - self._last
+        self._last = now
+        if (self._v is None or dt is None or not 0.0 < dt <= _MAX_GAP
+                or abs(self._tau) >= params.tau_max):  # saturated: the torque is not known
+            self._v = [w, state.theta_dot]
+            self._keep(now)
             return
-        if self._first is None:  # the window's velocities are taken at its ends
-            self._first = (state.x_dot, state.theta_dot)
-            return
-        self._span += dt
-        self._sum_x += state.x * dt
-        self._sum_tau += tau * dt
-        self._sum_theta += state.theta * dt
-        if self._span >= cfg.window_time:
-            self._close_window(state, params)
-
-    def _close_window(self, state, params):
-        """Fit ``p`` and ``b0`` to the window that just ended."""
-        cfg = self._config
-        span = self._span
-        mean_tau = self._sum_tau / span
-        hold = mean_tau - params.inertia * (state.theta_dot - self._first[1]) / span
-        x_true = ((state.x_dot - self._first[0]) / span
-                  + (mean_tau - hold) / (params.mass * params.com_height)) / params.omega ** 2
-        theta = self._sum_theta / span
+        theta = state.theta
         c, s = math.cos(theta), math.sin(theta)
-        y = -hold / (params.mass * params.gravity)  # d(theta) of this window
+        p = cfg.offset_bandwidth
+        error = w - self._v[0]
+        self._v[0] += dt * (params.omega ** 2 * (state.x + self.offset + self.p_x * (c - 1.0)
+                                                 + self.p_z * s) + 2.0 * p * error)
+        self.offset = _clip(self.offset + dt * p * p * error / params.omega ** 2,
+                            cfg.offset_limit)
+        p = cfg.bandwidth
+        if now - self._since < cfg.settle_time:  # nothing known yet: faster at first
+            p *= 1.0 + (_START_GAIN - 1.0) * (1.0 - (now - self._since) / cfg.settle_time)
+        error = state.theta_dot - self._v[1]
+        self._v[1] += dt * ((self._tau + self._weight * self._d) / params.inertia
+                            + 2.0 * p * error)
+        limit = min(cfg.offset_limit, cfg.hold_limit * params.tau_max / self._weight)
+        self._d = _clip(self._d + dt * p * p * params.inertia * error / self._weight, limit)
+        self._fit(dt, p, c, s, fit and now - self._since >= cfg.settle_time, limit)
+        self.p_x = _clip((self._d - self.p_z * s) / c, limit)
+        self._keep(now)
+
+    def _fit(self, dt, p, c, s, update, limit):
+        """
+        ``p_z``: the least-squares slope of ``d`` on ``(cos, sin)`` of the pitch.
+
+        The regressors pass through the observer's own response ``p^2 / (s +
+        p)^2`` (two first-order stages), so that they line up with ``d``; the
+        normal equations forget with ``fit_time``, and a prior ``p_z = 0`` of
+        weight ``fit_prior`` [rad^2] keeps a robot that has only stood upright
+        from telling ``p_z`` from noise.
+        """
+        f1, f2 = self._f1, self._f2
+        k = dt * p
+        for i, r in enumerate((c, s)):
+            f1[i] += k * (r - f1[i])
+            f2[i] += k * (f1[i] - f2[i])
+        if not update:
+            return
+        keep = 1.0 - dt / self._config.fit_time
         a = self._normal
-        a[0] += c * c
-        a[1] += c * s
-        a[2] += s * s
-        self._rhs[0] += c * y
-        self._rhs[1] += s * y
-        det = a[0] * a[2] - a[1] * a[1]
-        p_x = _clip((a[2] * self._rhs[0] - a[1] * self._rhs[1]) / det, cfg.offset_limit)
-        p_z = _clip((a[0] * self._rhs[1] - a[1] * self._rhs[0]) / det, cfg.offset_limit)
-        b0 = _clip(x_true - self._sum_x / span - y, cfg.offset_limit)
-        coarse = self._target[0]
-        if abs(theta) < _UPRIGHT and abs(b0 - (coarse + self.trim)) > cfg.offset_deadband:
-            coarse = _clip(b0 - self.trim, cfg.offset_limit)
-        self._target = (coarse, p_x, p_z)
-        self.windows += 1
-        self._clear_window()
+        u, v, d = f2[0], f2[1], self._d
+        for i, term in enumerate((u * u, u * v, v * v, u * d, v * d)):
+            a[i] = keep * a[i] + (1.0 - keep) * term
+        axx, axz, azz = a[0] + 1e-9, a[1], a[2] + self._config.fit_prior
+        det = axx * azz - axz * axz
+        if det > 0.0:
+            self.p_z = _clip((axx * a[4] - axz * a[3]) / det, limit)
+
+    def _keep(self, now):
+        history = self._history
+        if not history or now - history[-1][0] >= _HISTORY_STEP:
+            history.append((now, self.offset, self.p_x, self.p_z, self._d))
+
+    def commanded(self, tau: Optional[float]) -> None:
+        """
+        Record this tick's command, the next tick's observer input [N m].
+
+        None (or not finite): the torque is not the Commander's (stale sensors, the
+        best effort); the observer restarts when it is again.
+        """
+        if tau is not None and math.isfinite(tau):
+            self._tau = tau
+        else:
+            self._v = None
+
+    def rewind(self, stamp: float) -> None:
+        """
+        Go back to the estimate of ``rewind`` before a push at ``stamp`` [s].
+
+        The observer restarts from the measured rates on the next observed tick.
+        """
+        self._v = None
+        target = stamp - self._config.rewind
+        kept = None
+        for entry in self._history:
+            if entry[0] <= target:
+                kept = entry
+        if kept is None and self._history:
+            kept = self._history[0]
+        if kept is not None:
+            _, self.offset, self.p_x, self.p_z, self._d = kept
+            self._history.clear()
+            self._history.append(kept)

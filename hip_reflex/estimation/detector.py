@@ -31,6 +31,7 @@ import math
 from typing import Any, Callable, Optional
 
 from hip_reflex.estimation.estimator import EstimatedState
+from hip_reflex.model.lipfm import LipfmState
 
 #: Slack for comparing stamp differences with hold times [s] (stamps are sums
 #: of float periods, e.g. 0.015 - 0.01 < 0.005 in binary floating point).
@@ -208,11 +209,21 @@ class PushDetector:
         """Return ``S = omega x + x_dot`` [m/s] of a state (paper Eq. 6)."""
         return self._omega * state.x + state.x_dot
 
-    def update(self, state: EstimatedState) -> Optional[DisturbanceEvent]:
+    def update(self, state: EstimatedState, offset: float = 0.0) -> Optional[DisturbanceEvent]:
         """
         Take the latest estimate; return a :class:`DisturbanceEvent` or None.
 
         A state older than the previous one is ignored (returns None).
+
+        Parameters
+        ----------
+        state : EstimatedState
+            The latest estimate.
+        offset : float
+            Where the CoM is off the estimate's ``x`` [m] (the Commander's
+            payload estimate, ``hip_reflex.control.payload``; 0: as estimated).
+            ``S`` and the event's ``initial`` and ``s0`` are about ``x + offset``:
+            a robot at rest with its CoM over the feet is not a push.
 
         Raises
         ------
@@ -225,10 +236,13 @@ class PushDetector:
         for value in (stamp, state.x, state.x_dot, state.theta, state.theta_dot):
             if not math.isfinite(value):
                 raise ValueError(f'PushDetector.update: non-finite state {state!r}')
+        if not math.isfinite(offset):
+            raise ValueError(f'PushDetector.update: non-finite offset {offset!r}')
         if self._last_stamp is not None and stamp < self._last_stamp:
             return None
         self._last_stamp = stamp
-        s = self._omega * state.x + state.x_dot
+        x = state.x + offset
+        s = self._omega * x + state.x_dot
         abs_s, abs_theta, abs_rate = abs(s), abs(state.theta), abs(state.theta_dot)
 
         history = self._history
@@ -246,7 +260,7 @@ class PushDetector:
                 self._trigger_since = stamp
             if stamp - self._trigger_since < cfg.trigger_hold - _TIME_EPS:
                 return None
-            return self._emit(state, s, 'threshold')
+            return self._emit(state, x, s, 'threshold')
 
         # Disarmed: re-arm after a recovered spell, or catch a new push.
         if abs_s < cfg.s_clear and abs_theta < cfg.theta_clear and abs_rate < cfg.theta_dot_clear:
@@ -268,11 +282,11 @@ class PushDetector:
             s_bound = self._omega * (max(abs_s, abs(old_s)) + self._phi) * dt
             if (abs(s - old_s) - s_bound > cfg.s_jump
                     or abs(state.theta_dot - old_rate) - self._sigma * dt > cfg.theta_dot_jump):
-                return self._emit(state, s, 'jump')
+                return self._emit(state, x, s, 'jump')
         return None
 
-    def _emit(self, state, s, trigger):
-        initial = state.lipfm_state()
+    def _emit(self, state, x, s, trigger):
+        initial = LipfmState(x, state.x_dot, state.theta, state.theta_dot)
         cfg = self._config
         result = self._classify(initial, self._params, offset_tol=cfg.classify_offset_tol,
                                 theta_tol=cfg.classify_theta_tol,

@@ -216,7 +216,8 @@ def run_episode(config: CommanderConfig, push: Push, *, duration=3.0, seed=None,
             estimator.update_joints(JointSample(obs.time, j.names, position, velocity, j.effort))
             estimator.update_imu(ImuSample(obs.time, quat, gyro, imu.linear_acceleration_body))
             state = estimator.state
-            event = detector.update(state) if state is not None else None
+            event = (detector.update(state, commander.com_offset_for(state))
+                     if state is not None else None)
             events += event is not None
             cmd = commander.tick(obs.time, state, event)
             t_truth = obs.truth

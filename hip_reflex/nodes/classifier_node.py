@@ -62,6 +62,13 @@ CLASSIFIER_SPECS = SHARED_SPECS + tuple(
               '|theta_dot0| at or below which the posture counts as undisturbed', 'rad/s',
               0.0, 100.0),
 )
+
+
+def _no_offset(estimate):
+    """Return 0.0: the classifier alone detects on the estimated CoM."""
+    return 0.0
+
+
 #: ROS parameter -> DetectorConfig field.
 _DETECTOR_FIELDS = {f'detection.{name}': name for name, _, _ in _DETECTION}
 _DETECTOR_FIELDS.update({'classification.offset_tol': 'classify_offset_tol',
@@ -118,6 +125,7 @@ class DisturbanceClassifier(ManagedNode):
             Float64MultiArray, '~/disturbance',
             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         self._last_tick = None
+        self._com_offset = _no_offset
         self.last_report: Optional[DisturbanceReport] = None
         self.diagnostics.set_level(diag.OK, 'armed: no push')
         self.sensor_input = None
@@ -138,6 +146,16 @@ class DisturbanceClassifier(ManagedNode):
             self.sensor_input.set_estimator(make_estimator(config.shared))
             self.sensor_input.restart_watchdog()
 
+    def link_com_offset(self, source) -> None:
+        """
+        Detect on the CoM corrected by ``source(estimate) -> float`` [m].
+
+        ``reflex_node`` links the Commander's payload estimate.
+
+        Unlinked (standalone): on the estimated CoM; the generator corrects the report.
+        """
+        self._com_offset = source
+
     def disturbance_subscribers(self) -> int:
         """Return how many subscriptions ``~/disturbance`` is matched with."""
         return self._disturbance_pub.get_subscription_count()
@@ -151,11 +169,12 @@ class DisturbanceClassifier(ManagedNode):
         """Run the detector on this tick; return the report of a new push, else None."""
         config = self.config
         est = tick.estimate
-        s_now = config.shared.lipfm.omega * est.x + est.x_dot  # S = omega x + x_dot [m/s]
+        offset = self._com_offset(est)
+        s_now = config.shared.lipfm.omega * (est.x + offset) + est.x_dot  # S [m/s]
         self._last_tick = (tick, s_now)
         was_armed = self._detector.armed
         try:
-            event = self._detector.update(tick.estimate)
+            event = self._detector.update(tick.estimate, offset)
         except ValueError as exc:  # non-finite estimate: never used
             self.diagnostics.count('detector_rejected')
             self.get_logger().warning(f'detector: {exc}', throttle_duration_sec=5.0)

@@ -63,6 +63,7 @@ from hip_reflex.control.commander import Commander, Mode
 from hip_reflex.control.commander_keeper import CommanderKeeper
 from hip_reflex.control.efforts import safe_efforts
 from hip_reflex.estimation.detector import DisturbanceEvent
+from hip_reflex.model.lipfm import LipfmState
 from hip_reflex.nodes import diagnostics as diag
 from hip_reflex.nodes.commands import CommandOutput
 from hip_reflex.nodes.conversions import make_estimator
@@ -80,16 +81,25 @@ __all__ = ['event_from_report', 'GENERATOR_SPECS', 'GeneratorConfig', 'generator
            'LATCHED_QOS', 'main', 'PrimitiveGenerator']
 
 
-def event_from_report(report: DisturbanceReport) -> DisturbanceEvent:
+def event_from_report(report: DisturbanceReport, com_offset: float = 0.0,
+                      omega: float = 0.0) -> DisturbanceEvent:
     """
     Return the Commander's :class:`DisturbanceEvent` for a classifier report.
 
     Adapter: the report carries what ``Commander`` reads (stamp, frozen LIPFM
     state, S0, case, recoverable); the full estimate and Table 1 result are not
-    on the wire, so ``state`` and ``classification`` are None.
+    on the wire, so ``state`` and ``classification`` are None.  A report of the
+    standalone classifier is about the estimated CoM; ``com_offset`` [m] (the
+    Commander's payload estimate) moves its ``x`` and ``S0 = omega x + x_dot``
+    (``omega`` [1/s]) to the CoM the Commander feeds back.
     """
-    return DisturbanceEvent(stamp=report.stamp, state=None, initial=report.state,
-                            s0=report.s0, case=report.case, kind=report.kind,
+    initial, s0 = report.state, report.s0
+    if com_offset != 0.0:
+        initial = LipfmState(initial.x + com_offset, initial.x_dot, initial.theta,
+                             initial.theta_dot)
+        s0 = omega * initial.x + initial.x_dot
+    return DisturbanceEvent(stamp=report.stamp, state=None, initial=initial,
+                            s0=s0, case=report.case, kind=report.kind,
                             sign=report.sign, recoverable=report.recoverable,
                             margin=report.margin, trigger='report', classification=None)
 
@@ -149,6 +159,18 @@ class PrimitiveGenerator(ManagedNode):
     def mode(self) -> Mode:
         """Return the Commander's mode of the last tick."""
         return Mode.STANDING if self._commander is None else self._commander.mode
+
+    def com_offset(self, estimate) -> float:
+        """Return the Commander's payload CoM offset ``b`` [m] for ``estimate`` (this tick's)."""
+        if not self.config.commander.payload.enabled:
+            return 0.0
+        return self._commander_for_tick().com_offset_for(estimate)
+
+    def _event(self, report, commander, offset):
+        """Return the report's event; ``offset`` None: corrected by the Commander's CoM offset."""
+        if offset is None:
+            offset = commander.com_offset_for(None)
+        return event_from_report(report, offset, self.config.shared.lipfm.omega)
 
     def link_lqr(self, lqr_config) -> None:
         """
@@ -214,13 +236,15 @@ class PrimitiveGenerator(ManagedNode):
             True if this node sent the tick's effort command.
 
         """
+        offset = 0.0  # reflex_node's classifier detects on the corrected CoM
         if report is None:
             report, self._pending_report = self._pending_report, None
+            offset = None  # the standalone classifier's, on the estimated one
         commander = self._commander_for_tick()
         event = None
         started = time.perf_counter()
         if report is not None and self.config.controller != 'lqr':
-            event = event_from_report(report)
+            event = self._event(report, commander, offset)
         cmd = commander.tick(tick.stamp, tick.estimate, event)
         self._last_estimate = tick.estimate
         if event is not None:
@@ -315,7 +339,8 @@ class PrimitiveGenerator(ManagedNode):
         # the next tick on): the Commander ticks at the report's stamp on the last estimate.
         commander = self._commander_for_tick()
         started = time.perf_counter()
-        cmd = commander.tick(max(report.stamp, state.stamp), state, event_from_report(report))
+        cmd = commander.tick(max(report.stamp, state.stamp), state,
+                             self._event(report, commander, None))
         self.reporter.plan(self.config, report, cmd, (time.perf_counter() - started) * 1e6)
         if cmd.mode in _COMMANDING:
             if cmd.mode is Mode.UNRECOVERABLE:

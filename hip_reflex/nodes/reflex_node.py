@@ -73,6 +73,7 @@ class ReflexNode(ManagedNode):
         self.lqr = LqrFallback(standalone=False, primitive_active=self.generator.is_active,
                                command_source=self.generator.last_command, **kwargs)
         self.generator.link_lqr(lambda: self.lqr.config)
+        self.classifier.link_com_offset(self.generator.com_offset)
         self._share_time_source()
         self._relaying = False  # a shared change is being copied to the other nodes
         self._share_the_robot_model()

@@ -52,8 +52,11 @@ SHARED_SPECS: Tuple[ParamSpec, ...] = ROBOT_SPECS + LIPFM_SPECS + (
               "(the CoM bias and the trunk weight's torque) while standing and correct the "
               'LQR with it; the same in every node that commands (hip_reflex.control.payload)',
               '-'),
-    ParamSpec('payload.window_time', PayloadConfig().window_time, 'Payload estimate: '
-              'length of a standing window', 's', 0.05, 10.0),
+    ParamSpec('payload.bandwidth', PayloadConfig().bandwidth, 'Payload estimate: the '
+              "hold torque observer's double pole -p", '1/s', 0.5, 100.0),
+    ParamSpec('payload.offset_bandwidth', PayloadConfig().offset_bandwidth, 'Payload '
+              "estimate: the CoM offset observer's double pole (angular momentum about "
+              'the feet)', '1/s', 0.05, 20.0),
     ParamSpec('margin_warn', 0.2, 'Capture margin 1 - |S0|/Phi below which a push is '
               'reported as WARN', '-', 0.0, 1.0),
     ParamSpec('imu.frame_id', DEFAULT_IMU_FRAME, 'frame_id of /imu/data; a sample in another '
@@ -118,4 +121,6 @@ def shared_config_from(values: Mapping[str, Any]) -> SharedConfig:
                         imu_frame_id=str(values['imu.frame_id']),
                         imu_mounting=mounting_quaternion(roll, pitch, yaw),
                         payload=PayloadConfig(enabled=bool(values['payload.enabled']),
-                                              window_time=float(values['payload.window_time'])))
+                                              bandwidth=float(values['payload.bandwidth']),
+                                              offset_bandwidth=float(
+                                                  values['payload.offset_bandwidth'])))
