@@ -46,6 +46,7 @@
     # sim_bridge node (ROS interface); descriptions and ranges: `ros2 param describe`.
     mode: realtime                # realtime (wall-clock paced) | lockstep (step per command)
     joints: [left_hip, left_knee, right_hip, right_knee]  # = robot.joint_names; command order
+    hold_until_command: true      # realtime: the robot held at its start/reset state until a command
     command_timeout: 0.1          # [s] sim time a command is held before efforts go to zero
     lockstep_timeout: 0.1         # [s] wall: lockstep steps without a command after this
     push_duration: 0.1            # [s] sim time a /push wrench acts

@@ -11,13 +11,13 @@ mechanism of both packages); the node turns it into an
 YAML files are checked at start-up as well as at run time.
 
 The bridge parameters: ``mode`` (realtime | lockstep), ``joints``, ``gui``,
-``command_timeout`` [s sim], ``lockstep_timeout`` [s wall], ``push_duration``
-[s sim], ``real_time_factor``, ``max_catch_up_steps``, ``control_period_steps``,
-``clock_period_steps`` (``/clock`` every that many steps, default 10),
-``diagnostics_period`` [s wall], ``imu_frame_id``, ``world_frame_id``,
-``com_frame_id``, ``initial_x`` / ``initial_x_dot`` / ``initial_theta`` /
-``initial_theta_dot`` (perturbation at start and on every reset), and the IMU
-variances.
+``hold_until_command``, ``command_timeout`` [s sim], ``lockstep_timeout`` [s
+wall], ``push_duration`` [s sim], ``real_time_factor``, ``max_catch_up_steps``,
+``control_period_steps``, ``clock_period_steps`` (``/clock`` every that many
+steps, default 10), ``diagnostics_period`` [s wall], ``imu_frame_id``,
+``world_frame_id``, ``com_frame_id``, ``initial_x`` / ``initial_x_dot`` /
+``initial_theta`` / ``initial_theta_dot`` (perturbation at start and on every
+reset), and the IMU variances.
 """
 
 from dataclasses import dataclass, fields
@@ -57,6 +57,10 @@ BRIDGE_PARAMETERS: Tuple[ParamSpec, ...] = (
           'data[i] of /effort_controller/commands is the effort [N m] of joints[i]; '
           'left hip, left knee, right hip, right knee'),
     _spec('gui', False, 'Open the PyBullet GUI (default headless DIRECT)'),
+    _spec('hold_until_command', True,
+          'Realtime mode: hold the robot at its start (or reset) state, as on a gantry, '
+          'until the first valid effort command; time runs and the state is published. '
+          'false: physics from the start, with zero efforts until a command'),
     _spec('command_timeout', 0.1,
           'Longest time the last valid effort command is held before the efforts '
           'go to zero [s, simulation time]',
@@ -194,6 +198,7 @@ class BridgeConfig:
     mode: str = 'realtime'
     joints: Tuple[str, ...] = DEFAULT_JOINTS
     gui: bool = False
+    hold_until_command: bool = True
     command_timeout: float = 0.1  # [s] simulation time
     lockstep_timeout: float = 0.1  # [s] wall clock
     push_duration: float = 0.1  # [s] simulation time

@@ -256,7 +256,14 @@ class SimBridgeNode(Node):
         self._publish_diagnostics()
 
     def _on_realtime_tick(self) -> None:
-        for _ in range(self._pacer.steps_due(time.monotonic(), self.sim_time)):
+        due = self._pacer.steps_due(time.monotonic(), self.sim_time)
+        if (due and self.config.hold_until_command
+                and self._filter.command_age(self.sim_time) is None):
+            # On the gantry until the controller commands: the start (or reset) state
+            # again, one step later (a robot that starts at rest stays at rest).
+            self._reset_plant()
+            return
+        for _ in range(due):
             self._step()
 
     def _on_lockstep_timeout(self) -> None:

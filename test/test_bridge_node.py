@@ -279,6 +279,33 @@ def test_realtime_mode_publishes_on_the_physics_grid(harness):
         for a in list(h.diagnostics) for s in a.status), 5.0)
 
 
+def _pitch(odometry):
+    q = odometry.pose.pose.orientation
+    return 2.0 * math.atan2(q.y, q.w)
+
+
+@pytest.mark.parametrize('hold', [True, False])
+def test_realtime_holds_the_robot_at_its_start_until_the_first_command(harness, hold):
+    """A trunk CoM 3 cm fore tips at once under zero hip torque; held, it waits for a command."""
+    h = harness(mode='realtime', hold_until_command=hold, **{'robot.trunk_com_offset_x': 0.03})
+    assert h.wait_for(lambda: len(h.truths) >= 300, 20.0)
+    early = list(h.truths)[:300]
+    stamps = [ns(m.header.stamp) for m in early]
+    assert stamps == sorted(stamps) and stamps[-1] - stamps[0] >= 250 * MS  # time runs
+    tipped = max(abs(_pitch(m)) for m in early)
+    if not hold:
+        assert tipped > 0.01
+        return
+    assert tipped < 1e-6  # on the gantry: the start state, again
+    effort = list(h.bridge.observation.joints.effort)  # the knees' preload, hips 0
+    released = len(h.truths)
+    for _ in range(400):  # zero hip torque from now on: the payload tips the trunk
+        h.send(effort)
+        time.sleep(0.002)
+    assert h.wait_for(lambda: len(h.truths) > released + 300, 20.0)
+    assert max(abs(_pitch(m)) for m in list(h.truths)[released:]) > 0.01
+
+
 def _settle(h):
     """Return the last published ground truth (the lockstep bridge waits for a command)."""
     return h.truth_at(round(h.bridge.sim_time * 1e9))

@@ -48,10 +48,10 @@ SHARED_SPECS: Tuple[ParamSpec, ...] = ROBOT_SPECS + LIPFM_SPECS + (
     ParamSpec('height_hold.stiffness', 400.0, 'CoM height hold stiffness k_p of '
               'F_z = M (g + k_p (z0 - z) - k_d z_dot)', '1/s^2', 0.0, 1.0e5),
     ParamSpec('height_hold.damping', 40.0, 'CoM height hold damping k_d', '1/s', 0.0, 1.0e4),
-    ParamSpec('payload.enabled', False, 'Standing law: estimate an unmodelled payload '
-              "(the CoM bias and the trunk weight's torque) while standing and correct the "
-              'LQR with it; the same in every node that commands (hip_reflex.control.payload)',
-              '-'),
+    ParamSpec('payload.enabled', False, 'Standing law: observe an unmodelled payload '
+              '(the CoM offset and the torque that holds the trunk) and stand, detect and '
+              'plan about it; needs a robot that starts at rest; the same in every node '
+              'that commands (hip_reflex.control.payload)', '-'),
     ParamSpec('payload.bandwidth', PayloadConfig().bandwidth, 'Payload estimate: the '
               "hold torque observer's double pole -p", '1/s', 0.5, 100.0),
     ParamSpec('payload.offset_bandwidth', PayloadConfig().offset_bandwidth, 'Payload '
