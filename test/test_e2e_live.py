@@ -196,3 +196,32 @@ def test_in_the_users_protocol_the_reflex_is_no_slower_than_the_lqr():
     for r, base in zip(reflex, lqr):
         assert r.recovered and base.recovered, (r.push.label(), r.fell, base.fell)
         assert r.recovery_time <= base.recovery_time, r.push.label()
+
+
+@pytest.mark.parametrize('enabled', [True, False])
+def test_an_unmodelled_payload_stands_upright_before_and_after_a_push_in_real_time(enabled):
+    """
+    The trunk's CoM 3 cm fore of the hip, the reflex not told: ``payload.enabled``.
+
+    With the estimate the robot stands upright before the push and 3 s after
+    it (|theta| <= 0.01 rad, the CoM over the feet); without it, it leans
+    (the simulator holds the robot at its start until the first command, so
+    the reflex's first sample is of a robot at rest).
+    """
+    results = run_session([Push('impulse', 0.0, 1.0)], mode='realtime', stand=3.0, after=3.5,
+                          reflex_params={'payload.enabled': enabled},
+                          sim_params={'robot.trunk_com_offset_x': 0.03})
+    result = results[0]
+    rows = result.truth  # (t, x, x_dot, theta, theta_dot, z) from 0.5 s before the push
+    before = [abs(r[3]) for r in rows if r[0] < result.push_stamp]
+    assert before
+    if enabled:
+        assert not result.fell, (result.peak_pitch, result.messages('primitive_generator'))
+        settled = [(abs(r[3]), abs(r[1])) for r in rows if r[0] >= result.push_stamp + 3.0]
+        assert settled
+        assert max(before) <= 0.01, max(before)
+        assert max(p for p, _ in settled) <= 0.01, settled[-1]
+        assert max(x for _, x in settled) <= 0.005
+        assert results[0].clean_exit
+    else:
+        assert min(before) > 0.3  # the plain LQR rests leaning (and the push may fell it)

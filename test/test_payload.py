@@ -264,3 +264,13 @@ def test_the_parameters_reach_the_generator_and_the_standalone_lqr_node():
         values.update({'payload.enabled': enabled, 'payload.bandwidth': 5.0,
                        'payload.offset_bandwidth': 2.0})
         assert lqr_config_from(values).shared.payload == commander.payload
+
+
+def test_a_held_sample_is_the_same_tick_not_a_restart():
+    """A dropped sample holds the last one (same time): the observer neither steps nor restarts."""
+    estimate = PayloadEstimate(ON)
+    stand(estimate, 0.0, 0.0275, 0.0, seconds=2.0)
+    t = 1.999
+    kept = (estimate.offset, estimate.hold, tuple(estimate._v))
+    estimate.observe(t, est(t, x=-0.0275, x_dot=0.01, theta_dot=0.05), PARAMS)  # again at t
+    assert (estimate.offset, estimate.hold, tuple(estimate._v)) == kept

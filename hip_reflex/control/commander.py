@@ -9,12 +9,12 @@ the virtual-leg height hold, :mod:`hip_reflex.control.efforts`), the mode and a
 human-readable reason.  Modes:
 
 ``STANDING``
-    Saturated LQR, ``tau = clip(tau_h - K s, +-tau_max)`` with ``s = (x,
-    x_dot, theta, theta_dot)`` corrected by the payload estimate and
-    ``tau_h`` the torque that holds the payload's weight
-    (:mod:`hip_reflex.control.payload`, ``payload``; off: the plain LQR),
-    learnt while standing, kept through primitives; ``K`` from
-    :func:`hip_reflex.control.lqr.design_lqr`.
+    Saturated LQR, ``tau = tau_h + clip(-K s, +-(tau_max - |tau_h|))`` with
+    ``s = (x, x_dot, theta, theta_dot)`` corrected by the payload estimate
+    and ``tau_h`` the torque that holds the payload's weight
+    (:mod:`hip_reflex.control.payload`, ``payload``; off: the plain LQR);
+    the detector, the followers and the identification see the same
+    corrected CoM.  ``K`` from :func:`hip_reflex.control.lqr.design_lqr`.
 ``PRIMITIVE``
     A push was detected and the follower of ``controller``
     (:data:`hip_reflex.control.followers.FOLLOWERS`) commands.  With
@@ -234,10 +234,12 @@ class Commander:
         ``initial`` is about the corrected CoM (as the detector's events are);
         the plan gets what the payload's hold leaves, ``headroom (tau_max - |tau_h|)``.
         """
-        plan, hold = self._plan_params, abs(self._payload.hold)
+        params, plan, hold = self._params, self._plan_params, abs(self._payload.hold)
         if hold > 0.0:
-            plan = replace(plan, tau_max=plan.tau_max * (1.0 - hold / self._tau_max))
-        follower = self._kind.make(self._params, plan, self._gain, self._config, self._lqr_of)
+            left = 1.0 - hold / self._tau_max
+            params = replace(params, tau_max=params.tau_max * left)
+            plan = replace(plan, tau_max=plan.tau_max * left)
+        follower = self._kind.make(params, plan, self._gain, self._config, self._lqr_of)
         self._orbit = None
         primitive, reason = follower.begin(stamp, initial, event)
         if primitive is None:

@@ -1,5 +1,5 @@
 """
-The standing law's payload estimate: a disturbance observer on the LIPFM.
+The standing law's payload estimate: an observer of the hold torque and the CoM offset.
 
 A trunk heavier or lighter than the model, or a payload whose CoM is off the
 hip axis, biases the estimated CoM ``x`` (the estimator weighs the links with
@@ -7,49 +7,54 @@ the model's masses and puts the trunk's CoM at the hip) and needs a steady
 hip torque to hold the trunk.  The saturated LQR then comes to rest leaning:
 with the tuned gain ``K_x / K_theta ~ 49`` m/rad a bias of 1 mm costs
 0.05 rad, and a 3 cm payload offset (a 2.8 cm bias) would need 40 N m of
-the 20 N m to cancel (docs/control.md).  Integral action on the pitch alone,
-with the tuned ``K``, cannot be faster than poles at about -1 1/s
-(:func:`hip_reflex.control.lqr.integral_eigenvalues`), and a model of the
-payload fitted to standing windows needed about 2 s of standing before its
-first window (docs/control.md, section 7, has both measured).
+the 20 N m to cancel.  Integral action on the pitch alone, with the tuned
+``K``, cannot be faster than poles at about -1 1/s
+(:func:`hip_reflex.control.lqr.integral_eigenvalues`; docs/control.md,
+section 7, has what else was tried).
 
-This module estimates the payload as two constant accelerations that the
-LIPFM (paper section 3) does not have,
+The payload (paper section 3's LIPFM plus what it leaves out): the true CoM
+is ``x_true = x + b + d(theta) - d(0)`` and the trunk's weight pulls on the
+hip with ``-m g d(theta)``, ``d = p_x cos(theta) + p_z sin(theta)`` (``p`` the
+trunk CoM's offset from the hip, fore and up, times ``m_trunk / m``; ``b``
+the CoM offset at the upright).  Two observers, each a double pole:
 
-    x_ddot = omega^2 x - tau / (m z0) + d_x,
-    theta_ddot = tau / J + d_theta,
+* **the hold**, on the trunk's rate: ``J theta_ddot = tau + m g d``, with
+  ``d`` its disturbance state (``v_hat_dot = (tau + m g d_hat) / J + 2 p e``,
+  ``d_hat_dot = p^2 J e / (m g)``, ``e = theta_dot - v_hat``, ``p =
+  bandwidth``);
+* **the CoM offset**, on the angular momentum about the feet over ``m z0``,
+  ``w = x_dot + J theta_dot / (m z0)``, whose rate ``omega^2 x_true`` holds no
+  torque: ``b`` is observed apart from the hold (``p = offset_bandwidth``).
 
-with one observer per channel on the measured rate ``v`` (``x_dot``,
-``theta_dot``) and the command of the previous tick,
+Both are ``_START_GAIN`` times faster at the first sample, down to 1 over
+``settle_time``, as a Kalman gain falls from a wide prior.
 
-    v_hat_dot = f(x, tau) + d_hat + 2 p (v - v_hat),    d_hat_dot = p^2 (v - v_hat),
+``p_z`` (a CoM above the hip, which makes the upright unstable for the tuned
+gain) is the least-squares slope of ``d_hat`` on ``(cos, sin)`` of the pitch,
+the regressors filtered by the observer's own response, while standing
+(:meth:`PayloadEstimate._fit`); ``p_x = (d_hat - p_z sin) / cos``.
 
-whose error dynamics have a double pole at ``-p`` (``p = bandwidth``),
-independent of the LQR's.  Where the robot can rest, ``x_ddot = theta_ddot =
-0`` at ``theta = 0``, which gives the torque that holds the trunk and the CoM's
-offset from where the estimator puts it,
-
-    tau_h = -J d_theta,    b = (d_x - tau_h / (m z0)) / omega^2,
-
-and the standing law is the LQR about that rest, ``tau = clip(tau_h - K (x +
-b, x_dot, theta, theta_dot))``: the plain LQR for ``d = 0``, offset-free for
-any constant ``d`` (the separation principle keeps the LQR's poles and adds
-the observer's).  It also absorbs what else is constant or slow and off the
-model: a CoM above the hip (``d`` then moves with the pitch, and the observer
-follows it at its bandwidth), a mass error, a joint offset.
+The standing law is the LQR about that rest, ``tau = tau_h + clip(-K (x_true,
+x_dot_true, theta, theta_dot), +-(tau_max - |tau_h|))`` with ``tau_h = -m g
+d(theta)`` (:func:`hip_reflex.control.lqr.saturated_law`): the plain LQR for
+a robot without a payload, offset-free with one.  The Commander plans and
+detects on the same corrected CoM, and a primitive gets what the hold
+leaves of the torque.
 
 A push is no payload: the observer sees its velocity step as a short, large
 disturbance until the detector fires.  On a push event
 (:meth:`PayloadEstimate.rewind`) the estimate goes back to what it was
-``rewind`` seconds before the event, and it is frozen (not observed) while a
-primitive, the best effort or stale sensors command; it resumes with the
-measured rates as its starting point, and it outlives the Commander's
-``reset`` (what it learnt is of the robot).
+``rewind`` seconds before the event and is frozen until the robot has been
+back at rest (the rate gates) for ``release_time``; the best effort and
+stale sensors restart it.  It outlives the Commander's ``reset`` (what it
+learnt is of the robot).
 
 At start-up the observer has seen nothing.  A robot that starts at rest
 (``|x_dot|``, ``|theta_dot|`` below the gates, ``|theta|`` small: the
 simulator's reset, a robot lowered from its gantry) has its CoM over the
-feet, so with ``rest_start`` the first estimate is ``b = -x``.
+feet, so with ``rest_start`` the first estimate is ``b = -x``.  Until
+``settle_time`` has passed the online identification is not fed and a push
+does not freeze the estimate.
 """
 
 from collections import deque
@@ -73,15 +78,27 @@ class PayloadConfig:
     enabled : bool
         Estimate and apply ``b`` and ``tau_h`` (False: the plain LQR).
     bandwidth : float
-        ``p``, the observer's double pole is at ``-p`` [1/s], > 0.
+        The hold observer's double pole is at ``-bandwidth`` [1/s], > 0.
+    offset_bandwidth : float
+        The CoM offset observer's [1/s], > 0.
     offset_limit : float
-        Bound of ``|b|`` [m], > 0.
+        Bound of ``|b|``, ``|p_x|``, ``|p_z|`` [m], > 0.
     hold_limit : float
         Bound of ``|tau_h|`` as a fraction of the torque limit, in (0, 1].
     rewind : float
         On a push event, the estimate from this long before the event [s], > 0.
+    fit_time : float
+        Forgetting time of the fit of ``p_z`` [s], > 0.
+    fit_prior : float
+        Weight of the prior ``p_z = 0`` in the fit, as a mean square pitch
+        [rad^2], > 0.
+    settle_time : float
+        From the first sample, the time the estimate learns before it feeds
+        the identification and freezes on a push [s], > 0.
+    release_time : float
+        After a push, the time at rest before it observes again [s], > 0.
     rest_start : bool
-        A first sample at rest reads its ``x`` as the bias (``b = -x``).
+        A first sample at rest reads its ``x`` as the offset (``b = -x``).
     rate_gate : float
         ``|theta_dot|`` [rad/s] below which the robot is at rest, > 0.
     velocity_gate : float
@@ -101,6 +118,7 @@ class PayloadConfig:
     fit_time: float = 2.0  # [s]
     fit_prior: float = 1e-5  # [rad^2]
     settle_time: float = 1.0  # [s]
+    release_time: float = 0.3  # [s]
     rest_start: bool = True
     rate_gate: float = 0.3  # [rad/s]
     velocity_gate: float = 0.05  # [m/s]
@@ -113,7 +131,7 @@ class PayloadConfig:
                 raise InvalidParameter(f'PayloadConfig.{name} must be a bool, '
                                        f'got {getattr(self, name)!r}')
         for name in ('bandwidth', 'offset_bandwidth', 'offset_limit', 'hold_limit', 'rewind',
-                     'fit_time', 'fit_prior', 'settle_time',
+                     'fit_time', 'fit_prior', 'settle_time', 'release_time',
                      'rate_gate', 'velocity_gate', 'pitch_gate'):
             value = getattr(self, name)
             if (isinstance(value, bool) or not isinstance(value, (int, float))
@@ -154,7 +172,7 @@ class CorrectedState(NamedTuple):
 
 class PayloadEstimate:
     """
-    The standing law's payload observer: ``b0``, ``p_x``, ``p_z`` [m].
+    The standing law's payload observer: ``b``, ``p_x``, ``p_z`` [m].
 
     Parameters
     ----------
@@ -181,6 +199,7 @@ class PayloadEstimate:
         self._last = None  # stamp of the last observed tick [s]
         self._tau = 0.0  # the last standing command [N m]
         self._started = False  # observed a first tick
+        self._held = None  # after a push: since when it was last not at rest [s]
         self._since = None  # stamp of the first sample [s]
         self._history = deque(maxlen=int(math.ceil(config.rewind / _HISTORY_STEP)) + 2)
         self._d = 0.0  # the observer's d(theta) of this tick [m]
@@ -277,12 +296,21 @@ class PayloadEstimate:
             self._v = None
             return
         self.start(state)
+        if self._held is not None:  # a push: frozen until back at rest for release_time
+            if not self._at_rest(state):
+                self._held = now
+                return
+            if now - self._held < cfg.release_time:
+                return
+            self._held, self._v = None, None
         self._weight = params.mass * params.gravity
         m_z0 = params.mass * params.com_height
         # The angular momentum about the feet over m z0, w = x_dot + J theta_dot / (m z0):
         # w_dot = omega^2 x_true holds no torque, so b is observed without the hold.
         w = state.x_dot + params.inertia * state.theta_dot / m_z0
         dt = None if self._last is None else now - self._last
+        if dt == 0.0 and self._v is not None:  # the same tick again (a held sample)
+            return
         self._last = now
         if (self._v is None or dt is None or not 0.0 < dt <= _MAX_GAP
                 or abs(self._tau) >= params.tau_max):  # saturated: the torque is not known
@@ -291,15 +319,16 @@ class PayloadEstimate:
             return
         theta = state.theta
         c, s = math.cos(theta), math.sin(theta)
-        p = cfg.offset_bandwidth
+        start = 1.0  # nothing known yet: both observers faster at first
+        if now - self._since < cfg.settle_time:
+            start += (_START_GAIN - 1.0) * (1.0 - (now - self._since) / cfg.settle_time)
+        p = cfg.offset_bandwidth * start
         error = w - self._v[0]
         self._v[0] += dt * (params.omega ** 2 * (state.x + self.offset + self.p_x * (c - 1.0)
                                                  + self.p_z * s) + 2.0 * p * error)
         self.offset = _clip(self.offset + dt * p * p * error / params.omega ** 2,
                             cfg.offset_limit)
-        p = cfg.bandwidth
-        if now - self._since < cfg.settle_time:  # nothing known yet: faster at first
-            p *= 1.0 + (_START_GAIN - 1.0) * (1.0 - (now - self._since) / cfg.settle_time)
+        p = cfg.bandwidth * start
         error = state.theta_dot - self._v[1]
         self._v[1] += dt * ((self._tau + self._weight * self._d) / params.inertia
                             + 2.0 * p * error)
@@ -360,6 +389,8 @@ class PayloadEstimate:
         The observer restarts from the measured rates on the next observed tick.
         """
         self._v = None
+        if self.settled(stamp):  # (before: still learning what it holds)
+            self._held = stamp
         target = stamp - self._config.rewind
         kept = None
         for entry in self._history:
