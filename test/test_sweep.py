@@ -147,3 +147,20 @@ def test_every_controller_key_has_a_config_and_the_payload_variant_turns_the_est
     assert config_of('closed_loop_payload').controller == config_of('closed_loop').controller
     with pytest.raises(SweepError, match='controller'):
         config_of('closed_loop_payloads')
+
+
+def test_the_users_protocol_stands_then_pushes_and_times_recovery_from_the_push(
+        two_workers, tmp_path):
+    spec = {'episode': 0, 'fraction': 0.5, 'size_index': 0, 'draw': 0,
+            'controller': 'closed_loop', 'x_dot0': 0.1, 'seed': 0}
+    at_reset = montecarlo_episode(spec, NO_FAULTS)
+    standing = montecarlo_episode(spec, NO_FAULTS, stand=1.5)
+    assert at_reset['recovered'] and standing['recovered']
+    assert 0.3 < standing['recovery_time_s'] < 3.0  # from the push at 1.5 s, not from 0
+    assert abs(standing['recovery_time_s'] - at_reset['recovery_time_s']) < 0.5
+    out = tmp_path / 'standing'
+    assert main(ARGS + ['--stand', '1.5', '--workers', '1', '--out', str(out)]) == 0
+    assert _summary(out)['parameters']['stand_s'] == 1.5
+    assert 'stand_s' not in _summary(two_workers)['parameters']  # the push at reset
+    with pytest.raises(SystemExit):
+        main(ARGS + ['--stand', '-1', '--out', str(tmp_path / 'bad')])

@@ -37,6 +37,16 @@ def _floats(text):
         raise argparse.ArgumentTypeError(f'need comma-separated numbers, got {text!r}') from exc
 
 
+def _nonnegative(text):
+    try:
+        value = float(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f'need a number, got {text!r}') from exc
+    if not value >= 0.0 or value == float('inf'):
+        raise argparse.ArgumentTypeError(f'need a finite number >= 0, got {text!r}')
+    return value
+
+
 def _names(text):
     return tuple(v for v in text.split(',') if v)
 
@@ -82,6 +92,9 @@ def parser() -> argparse.ArgumentParser:
                    help='push sizes as fractions of the limit, comma-separated')
     m.add_argument('--controllers', type=_names, default=mc.CONTROLLERS,
                    help=f'comma-separated, of {sorted(mc.LABELS)}')
+    m.add_argument('--stand', type=_nonnegative, default=0.0, metavar='S',
+                   help="stand S seconds, then push (the user's protocol); 0 (default): "
+                   'the push at reset')
     m.add_argument('--fault', type=_assignment, action='append', default=[],
                    metavar='NAME=VALUE', help='change a FaultConfig field (repeatable), '
                    'e.g. mass_error=0.0')
@@ -106,9 +119,10 @@ def _montecarlo(args, client):
     specs = mc.montecarlo_specs(limit, args.episodes, args.seed, args.fractions,
                                 args.controllers)
     params = mc.parameters_of(limit, args.episodes, args.seed, args.fractions,
-                              args.controllers, faults)
+                              args.controllers, faults, args.stand)
     from functools import partial
-    result = run_sweep(client, partial(mc.montecarlo_episode, faults=faults), specs, args.out,
+    result = run_sweep(client, partial(mc.montecarlo_episode, faults=faults, stand=args.stand),
+                       specs, args.out,
                        params, progress=progress, description='montecarlo')
     table = mc.summarise(result.records)
     summary = {'sweep': 'montecarlo', 'limit_x_dot0': limit, 'parameters': params,

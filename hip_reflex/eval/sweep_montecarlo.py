@@ -75,16 +75,29 @@ def fault_config(overrides=None, base=None) -> FaultConfig:
     return replace(base, **overrides)
 
 
-def episode(controller, x_dot, rng, faults):
-    """Return ``(EpisodeResult, plant delay [s], fault draw dict)`` of one faulty episode."""
+def episode(controller, x_dot, rng, faults, stand=0.0):
+    """
+    Return ``(EpisodeResult, plant delay [s], fault draw dict)`` of one faulty episode.
+
+    ``stand`` [s] > 0: the robot stands that long, then the push comes as an
+    impulse (the user's protocol); 0: the push is the reset's perturbation.
+    The result's ``recovery_time`` is from the push either way.
+    """
     with FaultyPlant(faults, rng) as plant:
-        r = run_episode(config_of(controller), Push(dx_dot=x_dot),
-                        duration=DURATION, seed=None, plant=plant, record=False,
-                        stop_on_recovery=HOLD)
+        if stand > 0.0:
+            r = run_episode(config_of(controller), Push(), duration=stand + DURATION,
+                            seed=None, plant=plant, record=False, stop_on_recovery=HOLD,
+                            second_push=(stand, x_dot, 0.0))
+            if r.recovery_time is not None:
+                r = replace(r, recovery_time=r.recovery_time - stand)
+        else:
+            r = run_episode(config_of(controller), Push(dx_dot=x_dot),
+                            duration=DURATION, seed=None, plant=plant, record=False,
+                            stop_on_recovery=HOLD)
         return r, plant.delay, plant.draw.as_dict()
 
 
-def montecarlo_episode(spec: dict, faults: FaultConfig) -> dict:
+def montecarlo_episode(spec: dict, faults: FaultConfig, stand: float = 0.0) -> dict:
     """
     One Monte Carlo episode of a spec from :func:`montecarlo_specs`.
 
@@ -93,7 +106,7 @@ def montecarlo_episode(spec: dict, faults: FaultConfig) -> dict:
     the fault draw (``fault_*`` columns).
     """
     rng = np.random.default_rng([spec['seed'], spec['size_index'], spec['draw']])
-    r, delay, draw = episode(spec['controller'], spec['x_dot0'], rng, faults)
+    r, delay, draw = episode(spec['controller'], spec['x_dot0'], rng, faults, stand)
     t = None if r.recovery_time is None else r.recovery_time + delay
     return {'recovered': bool(r.recovered), 'fallen': bool(r.fallen), 'recovery_time_s': t,
             'peak_pitch_rad': float(r.peak_pitch), **flatten(draw, 'fault_')}
@@ -147,11 +160,14 @@ def montecarlo_specs(limit, draws, seed, fractions=FRACTIONS, controllers=CONTRO
     return specs
 
 
-def parameters_of(limit, draws, seed, fractions, controllers, faults):
+def parameters_of(limit, draws, seed, fractions, controllers, faults, stand=0.0):
     """Return what defines a Monte Carlo sweep (its store's ``sweep.json``)."""
-    return {'sweep': 'montecarlo', 'limit': limit, 'draws': draws, 'seed': seed,
-            'fractions': list(fractions), 'controllers': list(controllers),
-            'faults': asdict(faults), 'duration_s': DURATION, 'hold_s': HOLD}
+    params = {'sweep': 'montecarlo', 'limit': limit, 'draws': draws, 'seed': seed,
+              'fractions': list(fractions), 'controllers': list(controllers),
+              'faults': asdict(faults), 'duration_s': DURATION, 'hold_s': HOLD}
+    if stand:  # (absent: the push at reset, as the stores written before it)
+        params['stand_s'] = stand
+    return params
 
 
 def wilson(successes, n):
