@@ -26,8 +26,9 @@ the CoM offset at the upright).  Two observers, each a double pole:
   ``w = x_dot + J theta_dot / (m z0)``, whose rate ``omega^2 x_true`` holds no
   torque: ``b`` is observed apart from the hold (``p = offset_bandwidth``).
 
-Both are ``_START_GAIN`` times faster at the first sample, down to 1 over
-``settle_time``, as a Kalman gain falls from a wide prior.
+The hold's observer is ``_START_GAIN`` times faster at the first sample, down
+to 1 over ``settle_time``, as a Kalman gain falls from a wide prior (the
+offset starts from the rest instead).
 
 ``p_z`` (a CoM above the hip, which makes the upright unstable for the tuned
 gain) is the least-squares slope of ``d_hat`` on ``(cos, sin)`` of the pitch,
@@ -319,16 +320,15 @@ class PayloadEstimate:
             return
         theta = state.theta
         c, s = math.cos(theta), math.sin(theta)
-        start = 1.0  # nothing known yet: both observers faster at first
-        if now - self._since < cfg.settle_time:
-            start += (_START_GAIN - 1.0) * (1.0 - (now - self._since) / cfg.settle_time)
-        p = cfg.offset_bandwidth * start
+        p = cfg.offset_bandwidth
         error = w - self._v[0]
         self._v[0] += dt * (params.omega ** 2 * (state.x + self.offset + self.p_x * (c - 1.0)
                                                  + self.p_z * s) + 2.0 * p * error)
         self.offset = _clip(self.offset + dt * p * p * error / params.omega ** 2,
                             cfg.offset_limit)
-        p = cfg.bandwidth * start
+        p = cfg.bandwidth
+        if now - self._since < cfg.settle_time:  # nothing known yet: faster at first
+            p *= 1.0 + (_START_GAIN - 1.0) * (1.0 - (now - self._since) / cfg.settle_time)
         error = state.theta_dot - self._v[1]
         self._v[1] += dt * ((self._tau + self._weight * self._d) / params.inertia
                             + 2.0 * p * error)
