@@ -327,7 +327,7 @@ class Commander:
             fitted = gate.observe(state, cmd.tau - payload.hold_at(state.theta),
                                   payload.corrected(state))
         else:
-            fitted = gate.observe(None, cmd.tau)
+            fitted = gate.observe(None, cmd.tau, None)
         if fitted:
             self._adapt()
         return cmd

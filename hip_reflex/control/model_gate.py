@@ -66,7 +66,7 @@ class ModelGate:
         """Pause the identification at a push (its force is no torque gain)."""
         self._identifier.pause(stamp)
 
-    def observe(self, state, tau: float, corrected=None) -> bool:
+    def observe(self, state, tau: float, corrected) -> bool:
         """
         Feed one tick to the identifier; return True if a window was fitted.
 
@@ -76,13 +76,11 @@ class ModelGate:
         ``tau`` [N m] is the torque that turns the flywheel and ``corrected``
         the LIPFM state ``(x, x_dot, theta, theta_dot)`` about the CoM (the
         payload estimate's hold taken off the command, its correction of the
-        state; :mod:`hip_reflex.control.payload`; None: ``state``'s): a payload
-        is not a torque gain.
+        state; :mod:`hip_reflex.control.payload`): a payload is not a torque
+        gain.
         """
         ident = self._identifier
         if state is not None and abs(state.z - self._com_height) <= ident.config.height_band:
-            if corrected is None:
-                corrected = (state.x, state.x_dot, state.theta, state.theta_dot)
             return ident.update(state.stamp, tuple(corrected), tau)
         ident.interrupt()  # no window may span a tick that was not fed
         return False

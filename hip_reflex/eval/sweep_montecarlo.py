@@ -83,17 +83,12 @@ def episode(controller, x_dot, rng, faults, stand=0.0):
     impulse (the user's protocol); 0: the push is the reset's perturbation.
     The result's ``recovery_time`` is from the push either way.
     """
+    push, later = (Push(), (stand, x_dot, 0.0)) if stand > 0.0 else (Push(dx_dot=x_dot), None)
     with FaultyPlant(faults, rng) as plant:
-        if stand > 0.0:
-            r = run_episode(config_of(controller), Push(), duration=stand + DURATION,
-                            seed=None, plant=plant, record=False, stop_on_recovery=HOLD,
-                            second_push=(stand, x_dot, 0.0))
-            if r.recovery_time is not None:
-                r = replace(r, recovery_time=r.recovery_time - stand)
-        else:
-            r = run_episode(config_of(controller), Push(dx_dot=x_dot),
-                            duration=DURATION, seed=None, plant=plant, record=False,
-                            stop_on_recovery=HOLD)
+        r = run_episode(config_of(controller), push, duration=stand + DURATION, seed=None,
+                        plant=plant, record=False, stop_on_recovery=HOLD, second_push=later)
+        if later is not None and r.recovery_time is not None:
+            r = replace(r, recovery_time=r.recovery_time - stand)
         return r, plant.delay, plant.draw.as_dict()
 
 

@@ -166,10 +166,14 @@ class PrimitiveGenerator(ManagedNode):
             return 0.0
         return self._commander_for_tick().com_offset_for(estimate)
 
-    def _event(self, report, commander, offset):
-        """Return the report's event; ``offset`` None: corrected by the Commander's CoM offset."""
-        if offset is None:
-            offset = commander.com_offset_for(None)
+    def _event(self, report, commander, from_topic):
+        """
+        Return the report's event.
+
+        ``from_topic``: the standalone classifier's, about the estimated CoM, which
+        the Commander's payload offset corrects; reflex_node's classifier already did.
+        """
+        offset = commander.com_offset_for(None) if from_topic else 0.0
         return event_from_report(report, offset, self.config.shared.lipfm.omega)
 
     def link_lqr(self, lqr_config) -> None:
@@ -236,15 +240,14 @@ class PrimitiveGenerator(ManagedNode):
             True if this node sent the tick's effort command.
 
         """
-        offset = 0.0  # reflex_node's classifier detects on the corrected CoM
-        if report is None:
+        from_topic = report is None
+        if from_topic:
             report, self._pending_report = self._pending_report, None
-            offset = None  # the standalone classifier's, on the estimated one
         commander = self._commander_for_tick()
         event = None
         started = time.perf_counter()
         if report is not None and self.config.controller != 'lqr':
-            event = self._event(report, commander, offset)
+            event = self._event(report, commander, from_topic)
         cmd = commander.tick(tick.stamp, tick.estimate, event)
         self._last_estimate = tick.estimate
         if event is not None:
@@ -340,7 +343,7 @@ class PrimitiveGenerator(ManagedNode):
         commander = self._commander_for_tick()
         started = time.perf_counter()
         cmd = commander.tick(max(report.stamp, state.stamp), state,
-                             self._event(report, commander, None))
+                             self._event(report, commander, True))
         self.reporter.plan(self.config, report, cmd, (time.perf_counter() - started) * 1e6)
         if cmd.mode in _COMMANDING:
             if cmd.mode is Mode.UNRECOVERABLE:
