@@ -150,9 +150,11 @@ def run(seconds: float, warmup: float, interval: float):
     rows = []
     for executor, label in PHASES:
         env = dict(base, HIP_REFLEX_EXECUTOR=executor)
+        # The echo commands no effort: held until a command, the simulator would take
+        # no physics step and its floor would be another one.
         simulator = {'sim_bridge': command('sim_bridge', 'sim_bridge.node')
                      + ['--ros-args', '--params-file', _config('sim.yaml'),
-                        '-p', 'mode:=realtime']}
+                        '-p', 'mode:=realtime', '-p', 'hold_until_command:=false']}
         setups = (
             {**simulator, 'reflex_node': command('reflex_node', 'hip_reflex.nodes.reflex_node')
              + ['--ros-args', '--params-file', _config('reflex.yaml'),

@@ -220,15 +220,22 @@ class SimBridgeNode(Node):
         """
         Advance the plant one physics step with the filtered command.
 
-        Publishes the state at the end of each control period
-        (``control_period_steps``); returns True when it did.
+        Realtime with ``hold_until_command`` and no command yet: advance the time
+        only (the robot held at its start or reset state).  Publishes the state
+        at the end of each control period (``control_period_steps``); returns
+        True when it did.
         """
-        efforts = self._filter.efforts(self.sim_time)
-        self._observation = self._plant.step(efforts)
-        reason = runaway_reason(self._observation.truth)
-        if reason:
-            self._on_runaway(reason)
-            return True
+        if (self.config.mode == 'realtime' and self.config.hold_until_command
+                and self._filter.command_age(self.sim_time) is None):
+            # On the gantry until the controller commands: time runs, the robot stays
+            # at its start (or reset) state, no physics step.
+            self._time_offset_ns += self._time_step_ns
+        else:
+            self._observation = self._plant.step(self._filter.efforts(self.sim_time))
+            reason = runaway_reason(self._observation.truth)
+            if reason:
+                self._on_runaway(reason)
+                return True
         self._unpublished_steps += 1
         if self._unpublished_steps < self.config.control_period_steps:
             return False
@@ -256,14 +263,7 @@ class SimBridgeNode(Node):
         self._publish_diagnostics()
 
     def _on_realtime_tick(self) -> None:
-        due = self._pacer.steps_due(time.monotonic(), self.sim_time)
-        if (due and self.config.hold_until_command
-                and self._filter.command_age(self.sim_time) is None):
-            # On the gantry until the controller commands: the start (or reset) state
-            # again, one step later (a robot that starts at rest stays at rest).
-            self._reset_plant()
-            return
-        for _ in range(due):
+        for _ in range(self._pacer.steps_due(time.monotonic(), self.sim_time)):
             self._step()
 
     def _on_lockstep_timeout(self) -> None:
