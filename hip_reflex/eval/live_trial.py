@@ -144,11 +144,14 @@ def run_session(pushes: Sequence[Push], mode: str = 'realtime',
         def left():
             return max(1.0, deadline - time.monotonic())
 
-        # Running: commands flow and the foot is known.
+        # Running: commands flow, and the foot and the ground truth are heard (each
+        # subscription is matched on its own: one can be heard well after another).
         if not observer.spin_until(lambda: not alive() or (
-                len(observer.commands) > 50 and math.isfinite(observer.last_foot_x)),
+                len(observer.commands) > 50 and math.isfinite(observer.last_foot_x)
+                and observer.truth and math.isfinite(observer.truth[-1][1])),
                 left()) or not alive():
-            raise RuntimeError('the reflex never commanded the simulator' + _log_tail(logs))
+            raise RuntimeError('the reflex never commanded the simulator, or its ground truth '
+                               'and foot were never heard' + _log_tail(logs))
         for push in pushes:
             stand_until = sim_now() + stand
             observer.spin_until(lambda: not alive() or sim_now() >= stand_until, left())
