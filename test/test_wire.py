@@ -9,11 +9,14 @@ message conversions give, for any content, and refuse what it cannot read.
 import math
 import struct
 
+from geometry_msgs.msg import PointStamped
 from hip_reflex.nodes import conversions, wire
 from hypothesis import given, strategies as st
+from nav_msgs.msg import Odometry
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 # ROS strings are C strings of UTF-8: no NUL inside, no lone surrogates.
 TEXT = st.text(alphabet=st.characters(blacklist_categories=('Cs',), blacklist_characters='\x00'),
@@ -82,6 +85,66 @@ def test_imu_reads_as_rclpy_does(stamp, frame_id, values):
     _same_imu_sample(wire.read_imu(data), _rclpy_imu_sample(data))
 
 
+def _odometry(stamp, frame_id, child_frame_id, values):
+    msg = Odometry()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = stamp
+    msg.header.frame_id, msg.child_frame_id = frame_id, child_frame_id
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    v, w = msg.twist.twist.linear, msg.twist.twist.angular
+    p.x, p.y, p.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z, w.x, w.y, w.z = values[:13]
+    msg.pose.covariance = list(values[13:49])
+    msg.twist.covariance = list(values[49:85])
+    return msg
+
+
+def _point_stamped(stamp, frame_id, values):
+    msg = PointStamped()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = stamp
+    msg.header.frame_id = frame_id
+    msg.point.x, msg.point.y, msg.point.z = values
+    return msg
+
+
+def _multi_array(dims, offset, values):
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=label, size=size, stride=stride)
+                      for label, size, stride in dims]
+    msg.layout.data_offset = offset
+    msg.data = values
+    return msg
+
+
+@given(STAMP, TEXT, TEXT, st.lists(DOUBLES, min_size=85, max_size=85))
+def test_odometry_reads_as_rclpy_does(stamp, frame_id, child_frame_id, values):
+    data = bytes(serialize_message(_odometry(stamp, frame_id, child_frame_id, values)))
+    got = wire.read_odometry(data)
+    msg = deserialize_message(data, Odometry)
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    v, w = msg.twist.twist.linear, msg.twist.twist.angular
+    assert got[0] == conversions.stamp_to_seconds(msg.header.stamp)
+    assert _bits(sum(got[1:], ())) == _bits((p.x, p.y, p.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z,
+                                             w.x, w.y, w.z))
+
+
+@given(STAMP, TEXT, st.lists(DOUBLES, min_size=3, max_size=3))
+def test_point_stamped_reads_as_rclpy_does(stamp, frame_id, values):
+    data = bytes(serialize_message(_point_stamped(stamp, frame_id, values)))
+    got = wire.read_point_stamped(data)
+    msg = deserialize_message(data, PointStamped)
+    assert got[0] == conversions.stamp_to_seconds(msg.header.stamp)
+    assert _bits(got[1]) == _bits((msg.point.x, msg.point.y, msg.point.z))
+
+
+U32 = st.integers(0, 2 ** 32 - 1)
+
+
+@given(st.lists(st.tuples(TEXT, U32, U32), max_size=3), U32, st.lists(DOUBLES, max_size=9))
+def test_float64_multi_array_reads_as_rclpy_does(dims, offset, values):
+    data = bytes(serialize_message(_multi_array(dims, offset, values)))
+    assert _bits(wire.read_float64_array(data)) == _bits(
+        tuple(deserialize_message(data, Float64MultiArray).data))
+
+
 def test_reader_rereads_names_when_they_change():
     reader = wire.JointStateReader()
     messages = [_joint_state((1, 0), '', names, [0.1] * len(names), [0.2] * len(names), [])
@@ -92,15 +155,24 @@ def test_reader_rereads_names_when_they_change():
         assert sample.position == tuple(msg.position)
 
 
-@pytest.mark.parametrize('kind', ['joint_state', 'imu'])
+@pytest.mark.parametrize('kind', ['joint_state', 'imu', 'odometry', 'point', 'array'])
 def test_every_truncation_is_refused(kind):
     if kind == 'joint_state':
         msg = _joint_state((3, 5), 'base', ['left_hip', 'left_knee'], [0.1, 0.2],
                            [0.3, 0.4], [0.5, 0.6])
         read = wire.JointStateReader().read
-    else:
+    elif kind == 'imu':
         msg = _imu((3, 5), 'imu_link', [float(i) for i in range(37)])
         read = wire.read_imu
+    elif kind == 'odometry':
+        msg = _odometry((3, 5), 'world', 'com', [float(i) for i in range(85)])
+        read = wire.read_odometry
+    elif kind == 'point':
+        msg = _point_stamped((3, 5), 'world', [1.0, 2.0, 3.0])
+        read = wire.read_point_stamped
+    else:
+        msg = _multi_array([('hips', 2, 4), ('x', 1, 1)], 0, [1.0, 2.0, 3.0, 4.0])
+        read = wire.read_float64_array
     data = bytes(serialize_message(msg))
     for end in range(len(data)):
         with pytest.raises(wire.WireFormatError):

@@ -6,12 +6,22 @@ EventsExecutor.  It records the simulator's ground truth (the CoM relative
 to the foot), the effort commands (by wall-clock receive time) and
 ``/diagnostics``, pushes the robot on ``/sim_bridge/impulse`` or ``/push``
 and calls ``/sim_bridge/reset`` after a fall.
+
+The three 1 kHz topics are taken as bytes (``raw=True``) and read, when
+asked for, by :mod:`hip_reflex.nodes.wire`: as rclpy message objects they
+cost the observer about half a core, on the two cores it shares with the
+simulator and the reflex it watches (measured 52 % against 27 %), and an
+observer should not be what makes the reflex late.
 """
 
 import math
 import time
 
 from hip_reflex.eval.trial_types import Push
+
+_TRUTH, _FOOT = 0, 1  # tags of the raw state messages, kept in arrival order
+#: Wall time [s] between two checks of a spin_until predicate.
+_CHECK_PERIOD = 0.005
 
 
 class TrialObserver:
@@ -25,24 +35,33 @@ class TrialObserver:
         from nav_msgs.msg import Odometry
         from rclpy.experimental import EventsExecutor
         from std_msgs.msg import Float64MultiArray
+        from hip_reflex.nodes import wire
         self._rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('live_trial_observer', context=self.context)
         reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-        self.truth = []  # (t, com x, x_dot, theta, theta_dot, com z)
-        self.foot_x = {}  # sim time -> foot x (the most recent few)
-        self.last_foot_x = math.nan
-        self.commands = []  # (wall, efforts)
+        self._truth = []  # (t, com x, x_dot, theta, theta_dot, com z)
+        self._last_foot_x = math.nan
+        self._commands = []  # (wall, efforts)
+        self._state_raw = []  # (tag, bytes) of the ground truth and foot, as they came
+        self._command_raw = []  # (wall, bytes)
+        self._readers = {  # (the CDR reader, the message type rclpy reads otherwise)
+            _TRUTH: (wire.read_odometry, Odometry), _FOOT: (wire.read_point_stamped, PointStamped),
+            'commands': (wire.read_float64_array, Float64MultiArray)}
+        self._not_cdr = wire.WireFormatError
         self.diagnostics = {}
-        self.max_speed = 0.0
-        self.max_height = 0.0
-        self.node.create_subscription(Odometry, '/sim_bridge/ground_truth', self._on_truth,
-                                      reliable)
-        self.node.create_subscription(PointStamped, '/sim_bridge/foot', self._on_foot,
-                                      reliable)
+        self._max_speed = 0.0
+        self._max_height = 0.0
+        state = self._state_raw.append
+        self.node.create_subscription(Odometry, '/sim_bridge/ground_truth',
+                                      lambda data: state((_TRUTH, data)), reliable, raw=True)
+        self.node.create_subscription(PointStamped, '/sim_bridge/foot',
+                                      lambda data: state((_FOOT, data)), reliable, raw=True)
+        commands = self._command_raw.append
         self.node.create_subscription(Float64MultiArray, '/effort_controller/commands',
-                                      self._on_command, reliable)
+                                      lambda data: commands((time.monotonic(), data)),
+                                      reliable, raw=True)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
                                       reliable)
         self.impulse_pub = self.node.create_publisher(TwistStamped, '/sim_bridge/impulse',
@@ -54,22 +73,68 @@ class TrialObserver:
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
 
-    def _on_truth(self, msg) -> None:
-        p, v = msg.pose.pose.position, msg.twist.twist.linear
-        q = msg.pose.pose.orientation
+    @property
+    def truth(self):
+        """Return the ground truth: t [s], CoM x from the foot [m], x_dot, theta, theta_dot, z."""
+        self._read_state()
+        return self._truth
+
+    @property
+    def last_foot_x(self) -> float:
+        """Return the foot's x [m] (world) of the last foot message (NaN before the first)."""
+        self._read_state()
+        return self._last_foot_x
+
+    @property
+    def max_speed(self) -> float:
+        """Return the largest CoM speed [m/s] of the ground truth (inf if one was not finite)."""
+        self._read_state()
+        return self._max_speed
+
+    @property
+    def max_height(self) -> float:
+        """Return the largest CoM height [m] of the ground truth (inf if one was not finite)."""
+        self._read_state()
+        return self._max_height
+
+    @property
+    def commands(self):
+        """Return the effort commands so far: (wall-clock receive time [s], efforts)."""
+        raw, self._command_raw[:] = list(self._command_raw), []
+        for wall, data in raw:
+            self._commands.append((wall, self._read('commands', data)))
+        return self._commands
+
+    def _read(self, kind, data):
+        """Read ``data`` of ``kind`` as the CDR reader does (with rclpy if not plain CDR)."""
+        reader, msg_type = self._readers[kind]
+        try:
+            return reader(data)
+        except self._not_cdr:
+            from rclpy.serialization import deserialize_message
+            msg = deserialize_message(data, msg_type)
+        if kind == 'commands':
+            return tuple(msg.data)
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        x_rel = p.x - self.last_foot_x
-        self.truth.append((t, x_rel, v.x, 2.0 * math.atan2(q.y, q.w), msg.twist.twist.angular.y,
-                           p.z))
-        speed = math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)
-        self.max_speed = max(self.max_speed, speed) if math.isfinite(speed) else math.inf
-        self.max_height = max(self.max_height, p.z) if math.isfinite(p.z) else math.inf
+        if kind == _FOOT:
+            return t, (msg.point.x, msg.point.y, msg.point.z)
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        v, w = msg.twist.twist.linear, msg.twist.twist.angular
+        return t, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w), (v.x, v.y, v.z), (w.x, w.y, w.z)
 
-    def _on_foot(self, msg) -> None:
-        self.last_foot_x = msg.point.x
-
-    def _on_command(self, msg) -> None:
-        self.commands.append((time.monotonic(), tuple(msg.data)))
+    def _read_state(self) -> None:
+        """Read the ground truth and foot messages that came since the last call."""
+        raw, self._state_raw[:] = list(self._state_raw), []
+        for tag, data in raw:
+            if tag == _FOOT:
+                self._last_foot_x = self._read(_FOOT, data)[1][0]
+                continue
+            t, p, q, v, w = self._read(_TRUTH, data)
+            self._truth.append((t, p[0] - self._last_foot_x, v[0],
+                                2.0 * math.atan2(q[1], q[3]), w[1], p[2]))
+            speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+            self._max_speed = max(self._max_speed, speed) if math.isfinite(speed) else math.inf
+            self._max_height = max(self._max_height, p[2]) if math.isfinite(p[2]) else math.inf
 
     def _on_diagnostics(self, msg) -> None:
         for status in msg.status:
@@ -89,7 +154,9 @@ class TrialObserver:
         """Spin until ``predicate()`` holds or ``limit`` [s] passed; return ``predicate()``."""
         end = time.monotonic() + limit
         while not predicate() and time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.02)
+            check = min(end, time.monotonic() + _CHECK_PERIOD)
+            while time.monotonic() < check:  # the predicate reads what came: not per message
+                self.executor.spin_once(timeout_sec=max(0.0, check - time.monotonic()))
         return predicate()
 
     def send(self, push: Push) -> None:

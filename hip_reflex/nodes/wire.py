@@ -1,5 +1,5 @@
 """
-The two sensor messages read straight from their serialized (CDR) bytes.
+Messages read straight from their serialized (CDR) bytes.
 
 The sensor subscriptions are raw (``raw=True``): rclpy hands the callback the
 message as the middleware received it, and this module reads the fields the
@@ -20,6 +20,13 @@ encapsulation, a truncated or inconsistent buffer) raises :class:`WireFormatErro
 caller falls back to rclpy's own deserialization
 (:func:`joint_sample_from_bytes`, :func:`imu_sample_from_bytes` do that), so
 a message this reader does not know is still read exactly as rclpy reads it.
+
+The same reader serves the evaluation's observer (``hip_reflex.eval``): the
+simulator's ground truth (``nav_msgs/Odometry``, ~60 us per message as an
+rclpy object), its foot (``geometry_msgs/PointStamped``) and the effort
+commands (``std_msgs/Float64MultiArray``), each at 1 kHz: as message objects
+they cost the observer half a core (measured: 52 % against 27 % raw) on the
+machine whose reflex and simulator it watches.
 """
 
 import struct
@@ -30,7 +37,8 @@ from hip_reflex.nodes import conversions
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu, JointState
 
-__all__ = ['WireFormatError', 'JointStateReader', 'read_imu', 'imu_sample_from_bytes',
+__all__ = ['WireFormatError', 'JointStateReader', 'read_float64_array', 'read_imu',
+           'read_odometry', 'read_point_stamped', 'imu_sample_from_bytes',
            'joint_sample_from_bytes']
 
 _ORIGIN = 4  # alignment is relative to the end of the encapsulation header
@@ -41,6 +49,11 @@ _HEADER = struct.Struct('<iII')
 #: Imu after the header: orientation (4), its covariance (9), angular velocity
 #: (3), its covariance (9), linear acceleration (3), its covariance (9).
 _IMU_BODY = struct.Struct('<37d')
+#: Odometry's pose (position 3, orientation 4) and, after its covariance (36),
+#: the twist (linear 3, angular 3).
+_POSE = struct.Struct('<7d')
+_TWIST = struct.Struct('<6d')
+_POINT = struct.Struct('<3d')
 
 
 class WireFormatError(InvalidInput):
@@ -164,6 +177,87 @@ def read_imu(data) -> ImuSample:
         raise WireFormatError(f'not an Imu: {exc}') from None
     return ImuSample(stamp=stamp, orientation_xyzw=v[0:4], angular_velocity=v[13:16],
                      linear_acceleration=v[25:28], frame_id=frame_id)
+
+
+def _string_end(data, pos):
+    """Return the position after the CDR string at ``pos`` (aligned to 4 first)."""
+    pos = _aligned(pos, 4)
+    length, = _UINT32.unpack_from(data, pos)
+    _text(data, pos + 4, length)
+    return pos + 4 + length
+
+
+def read_odometry(data):
+    """
+    Read a serialized ``nav_msgs/Odometry``.
+
+    Returns
+    -------
+    tuple
+        ``(stamp [s], position (x, y, z), orientation (x, y, z, w), linear
+        velocity (x, y, z), angular velocity (x, y, z))``; the covariances and
+        frame ids are skipped.
+
+    Raises
+    ------
+    WireFormatError
+        If ``data`` is not a plain-CDR Odometry.
+
+    """
+    _check_kind(data)
+    try:
+        stamp, _, pos = _header(data)
+        pos = _aligned(_string_end(data, pos), 8)  # child_frame_id
+        if pos + 8 * (7 + 36 + 6 + 36) > len(data):  # the twist's covariance included
+            raise WireFormatError(f'an Odometry runs past the end of its {len(data)} bytes')
+        pose = _POSE.unpack_from(data, pos)
+        twist = _TWIST.unpack_from(data, pos + 8 * (7 + 36))
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise WireFormatError(f'not an Odometry: {exc}') from None
+    return stamp, pose[0:3], pose[3:7], twist[0:3], twist[3:6]
+
+
+def read_point_stamped(data):
+    """
+    Read a serialized ``geometry_msgs/PointStamped``: ``(stamp [s], (x, y, z))``.
+
+    Raises
+    ------
+    WireFormatError
+        If ``data`` is not a plain-CDR PointStamped.
+
+    """
+    _check_kind(data)
+    try:
+        stamp, _, pos = _header(data)
+        point = _POINT.unpack_from(data, _aligned(pos, 8))
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise WireFormatError(f'not a PointStamped: {exc}') from None
+    return stamp, point
+
+
+def read_float64_array(data):
+    """
+    Read a serialized ``std_msgs/Float64MultiArray``: its ``data`` as a tuple.
+
+    Raises
+    ------
+    WireFormatError
+        If ``data`` is not a plain-CDR Float64MultiArray.
+
+    """
+    _check_kind(data)
+    try:
+        count, = _UINT32.unpack_from(data, _ORIGIN)  # layout.dim
+        if 12 * count > len(data):
+            raise WireFormatError(f'{count} dimensions cannot fit in {len(data)} bytes')
+        pos = _ORIGIN + 4
+        for _ in range(count):  # label, size, stride
+            pos = _aligned(_string_end(data, pos), 4) + 8
+        values, _ = _doubles(data, pos + 4)  # after layout.data_offset
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise WireFormatError(f'not a Float64MultiArray: {exc}') from None
+    return values
 
 
 def joint_sample_from_bytes(data, reader: JointStateReader) -> JointSample:
