@@ -1,29 +1,38 @@
 """
-The bridge's state topics as ROS messages: joint states, IMU, ground truth, foot.
+The bridge's state topics as serialized messages: joint states, IMU, ground truth, foot.
 
 Each function converts one reading of the plant (:mod:`sim_bridge.observation`,
-read only through its attributes) into its message, optionally filling a
-message in place. Frames follow ``docs/conventions.md``: world is REP-103 (x
-forward, z up), trunk pitch ``theta`` is a rotation about +y, the IMU sits at
-the trunk CoM aligned with the trunk.
+read only through its attributes) into the CDR bytes of its message
+(:mod:`sim_bridge.cdr`: what rclpy's serializer writes, published as they
+are), after checking it. Frames follow ``docs/conventions.md``: world is
+REP-103 (x forward, z up), trunk pitch ``theta`` is a rotation about +y, the
+IMU sits at the trunk CoM aligned with the trunk.
 """
 
 from dataclasses import dataclass
+import functools
 import math
 from typing import Optional, Sequence
 
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PointStamped, Quaternion
-from nav_msgs.msg import Odometry
-from sensor_msgs.msg import Imu, JointState
+from geometry_msgs.msg import Quaternion
+from sim_bridge.cdr import StampedLayout
 from sim_bridge.message_values import (finite_float, finite_floats, float_list,
                                        MessageConversionError)
 
+#: The 36 zeros of an exact state's covariance (nav_msgs/Odometry).
+_NO_COVARIANCE = (0.0,) * 36
 
-def joint_state_message(joints, stamp: Time, names: Optional[Sequence[str]] = None,
-                        out: Optional[JointState] = None) -> JointState:
+
+@functools.lru_cache(maxsize=16)
+def _layout(strings, names=None, doubles=0, sequences=()):
+    """Return the :class:`StampedLayout` of one message shape (frame ids, names fixed)."""
+    return StampedLayout(strings, names, doubles, sequences)
+
+
+def joint_state_bytes(joints, stamp: Time, names: Optional[Sequence[str]] = None) -> bytes:
     """
-    Convert a ``JointReading`` into ``sensor_msgs/JointState``.
+    Serialize a ``JointReading`` as ``sensor_msgs/JointState``.
 
     Parameters
     ----------
@@ -35,13 +44,11 @@ def joint_state_message(joints, stamp: Time, names: Optional[Sequence[str]] = No
     names : sequence of str, optional
         Joint names to publish (default: ``joints.names``); must have one
         entry per joint.
-    out : sensor_msgs.msg.JointState, optional
-        A message to fill in place and return (the bridge reuses one per topic:
-        building a message costs more than filling it).
 
     Returns
     -------
-    sensor_msgs.msg.JointState
+    bytes
+        The message, serialized (``header.frame_id`` empty).
 
     Raises
     ------
@@ -49,22 +56,17 @@ def joint_state_message(joints, stamp: Time, names: Optional[Sequence[str]] = No
         If the arrays and names disagree in length.
 
     """
-    names = list(joints.names if names is None else names)
+    names = tuple(joints.names if names is None else names)
     position = float_list(joints.position, 'position')
     velocity = float_list(joints.velocity, 'velocity')
     effort = float_list(joints.effort, 'effort')
+    n = len(names)
     for label, values in (('position', position), ('velocity', velocity), ('effort', effort)):
-        if len(values) != len(names):
+        if len(values) != n:
             raise MessageConversionError(
-                f'joint {label} has {len(values)} values for {len(names)} names {names!r}')
-    msg = JointState() if out is None else out
-    msg.header.stamp = stamp
-    if list(msg.name) != names:
-        msg.name = names
-    msg.position = position
-    msg.velocity = velocity
-    msg.effort = effort
-    return msg
+                f'joint {label} has {len(values)} values for {n} names {list(names)!r}')
+    return _layout(('',), names, 0, (n, n, n)).serialize(
+        stamp.sec, stamp.nanosec, (n, *position, n, *velocity, n, *effort))
 
 
 def covariance_diagonal(variance: float) -> list:
@@ -103,11 +105,10 @@ class ImuVariances:
     linear_acceleration: float = 0.0
 
 
-def imu_message(imu, stamp: Time, frame_id: str,
-                variances: ImuVariances = ImuVariances(),
-                out: Optional[Imu] = None) -> Imu:
+def imu_bytes(imu, stamp: Time, frame_id: str,
+              variances: ImuVariances = ImuVariances()) -> bytes:
     """
-    Convert an ``ImuReading`` into ``sensor_msgs/Imu``.
+    Serialize an ``ImuReading`` as ``sensor_msgs/Imu``.
 
     Parameters
     ----------
@@ -121,12 +122,11 @@ def imu_message(imu, stamp: Time, frame_id: str,
         The IMU frame (``imu_link`` by default in the bridge).
     variances : ImuVariances
         Diagonal covariances to report.
-    out : sensor_msgs.msg.Imu, optional
-        A message to fill in place and return.
 
     Returns
     -------
-    sensor_msgs.msg.Imu
+    bytes
+        The message, serialized.
 
     Raises
     ------
@@ -142,17 +142,17 @@ def imu_message(imu, stamp: Time, frame_id: str,
             f'orientation_xyzw {quat!r} is not a unit quaternion (norm {norm})')
     omega = finite_floats(imu.angular_velocity_body, 3, 'angular_velocity_body')
     accel = finite_floats(imu.linear_acceleration_body, 3, 'linear_acceleration_body')
-    msg = Imu() if out is None else out
-    msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
-    o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
-    o.x, o.y, o.z, o.w = quat
-    w.x, w.y, w.z = omega
-    a.x, a.y, a.z = accel
-    msg.orientation_covariance = covariance_diagonal(variances.orientation)
-    msg.angular_velocity_covariance = covariance_diagonal(variances.angular_velocity)
-    msg.linear_acceleration_covariance = covariance_diagonal(variances.linear_acceleration)
-    return msg
+    return _layout((frame_id,), None, 37).serialize(
+        stamp.sec, stamp.nanosec,
+        (*quat, *_covariances(variances.orientation), *omega,
+         *_covariances(variances.angular_velocity), *accel,
+         *_covariances(variances.linear_acceleration)))
+
+
+@functools.lru_cache(maxsize=16)
+def _covariances(variance: float) -> tuple:
+    """:func:`covariance_diagonal` as a tuple, once per variance."""
+    return tuple(covariance_diagonal(variance))
 
 
 def pitch_quaternion(theta: float) -> Quaternion:
@@ -164,21 +164,20 @@ def pitch_quaternion(theta: float) -> Quaternion:
     return Quaternion(x=0.0, y=math.sin(0.5 * theta), z=0.0, w=math.cos(0.5 * theta))
 
 
-def ground_truth_message(truth, stamp: Time, frame_id: str = 'world',
-                         child_frame_id: str = 'com',
-                         out: Optional[Odometry] = None) -> Odometry:
+def ground_truth_bytes(truth, stamp: Time, frame_id: str = 'world',
+                       child_frame_id: str = 'com') -> bytes:
     """
-    Convert a ``GroundTruth`` into ``nav_msgs/Odometry``.
+    Serialize a ``GroundTruth`` as ``nav_msgs/Odometry``.
 
     ``pose.position`` is the whole-robot CoM in the world frame [m],
-    ``pose.orientation`` the trunk pitch as a rotation about +y,
-    ``twist.linear`` the CoM velocity [m/s] and ``twist.angular.y`` the pitch
-    rate [rad/s]. Note: nav_msgs/Odometry documents the twist in the child
-    frame; here it is expressed in the *world* frame (``frame_id``), because
-    the evaluation reads the horizontal CoM velocity x_dot directly. For the
-    pitch rate both frames agree (planar motion about y). The covariances are
-    zero: this is the simulator's exact state. ``out`` is an optional message
-    to fill in place and return.
+    ``pose.orientation`` the trunk pitch as a rotation about +y (see
+    :func:`pitch_quaternion`), ``twist.linear`` the CoM velocity [m/s] and
+    ``twist.angular.y`` the pitch rate [rad/s]. Note: nav_msgs/Odometry
+    documents the twist in the child frame; here it is expressed in the
+    *world* frame (``frame_id``), because the evaluation reads the horizontal
+    CoM velocity x_dot directly. For the pitch rate both frames agree (planar
+    motion about y). The covariances are zero: this is the simulator's exact
+    state.
 
     Raises
     ------
@@ -190,28 +189,18 @@ def ground_truth_message(truth, stamp: Time, frame_id: str = 'world',
     velocity = finite_floats(truth.com_velocity_world, 3, 'com_velocity_world')
     theta = finite_float(truth.trunk_pitch, 'trunk_pitch')
     theta_dot = finite_float(truth.trunk_pitch_rate, 'trunk_pitch_rate')
-    msg = Odometry() if out is None else out
-    msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
-    msg.child_frame_id = child_frame_id
-    p, q, v = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear
-    p.x, p.y, p.z = position
-    q.x, q.y, q.z, q.w = 0.0, math.sin(0.5 * theta), 0.0, math.cos(0.5 * theta)
-    v.x, v.y, v.z = velocity
-    msg.twist.twist.angular.y = theta_dot
-    return msg
+    return _layout((frame_id, child_frame_id), None, 85).serialize(
+        stamp.sec, stamp.nanosec,
+        (*position, 0.0, math.sin(0.5 * theta), 0.0, math.cos(0.5 * theta), *_NO_COVARIANCE,
+         *velocity, 0.0, theta_dot, 0.0, *_NO_COVARIANCE))
 
 
-def foot_message(truth, stamp: Time, frame_id: str,
-                 out: Optional[PointStamped] = None) -> PointStamped:
+def foot_bytes(truth, stamp: Time, frame_id: str) -> bytes:
     """
-    Convert a ``GroundTruth``'s foot position into ``geometry_msgs/PointStamped``.
+    Serialize a ``GroundTruth``'s foot position as ``geometry_msgs/PointStamped``.
 
     The point is the mean of both foot-sphere centres in ``frame_id`` (world)
-    [m]; ``out`` is an optional message to fill in place and return.
+    [m].
     """
-    msg = PointStamped() if out is None else out
-    msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
-    msg.point.x, msg.point.y, msg.point.z = (float(v) for v in truth.foot_position_world)
-    return msg
+    return _layout((frame_id,), None, 3).serialize(
+        stamp.sec, stamp.nanosec, [float(v) for v in truth.foot_position_world])

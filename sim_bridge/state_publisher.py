@@ -1,26 +1,24 @@
 """
 Publishing the simulated robot's state: ``/clock``, IMU, joint states, ground truth, foot.
 
-:class:`StatePublisher` fills one message object per topic in place
-(cheaper than building one) and publishes them in a fixed order at the end
-of each control period; ``/clock`` only every ``clock_period_steps`` steps,
-the evaluation topics only while someone listens.
+:class:`StatePublisher` publishes the state messages as the CDR bytes of
+:mod:`sim_bridge.state_messages` (a message object costs more to fill and
+convert than the publish itself) in a fixed order at the end of each control
+period; ``/clock`` only every ``clock_period_steps`` steps, the evaluation
+topics only while someone listens.
 """
 
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PointStamped
-from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import Imu, JointState
 from sim_bridge.bridge_config import BridgeConfig
 from sim_bridge.observation import Observation
-from sim_bridge.state_messages import (foot_message, ground_truth_message, imu_message,
-                                       ImuVariances, joint_state_message)
+from sim_bridge.state_messages import (foot_bytes, ground_truth_bytes, imu_bytes, ImuVariances,
+                                       joint_state_bytes)
 
 
 class StatePublisher:
     """
-    Fill and publish the state messages of one observation.
+    Serialize and publish the state messages of one observation.
 
     Parameters
     ----------
@@ -36,8 +34,7 @@ class StatePublisher:
         self._joint_pub, self._imu_pub, self._clock_pub = joint_pub, imu_pub, clock_pub
         self._truth_pub, self._foot_pub = truth_pub, foot_pub
         self._time_step_ns = time_step_ns
-        self._joint_msg, self._imu_msg = JointState(), Imu()
-        self._truth_msg, self._clock_msg, self._foot_msg = Odometry(), ClockMsg(), PointStamped()
+        self._clock_msg = ClockMsg()
         self._variances = (None, None)  # (config, ImuVariances) of the IMU message
         self._clock_published_ns = -1  # [ns] sim time of the last /clock
 
@@ -57,14 +54,11 @@ class StatePublisher:
             self._variances = (cfg, ImuVariances(
                 cfg.imu_orientation_variance, cfg.imu_angular_velocity_variance,
                 cfg.imu_linear_acceleration_variance))
-        self._imu_pub.publish(imu_message(
-            obs.imu, stamp, cfg.imu_frame_id, self._variances[1], out=self._imu_msg))
-        self._joint_pub.publish(joint_state_message(
-            obs.joints, stamp, cfg.joints, out=self._joint_msg))
+        self._imu_pub.publish(imu_bytes(obs.imu, stamp, cfg.imu_frame_id, self._variances[1]))
+        self._joint_pub.publish(joint_state_bytes(obs.joints, stamp, cfg.joints))
         # The evaluation topics only while heard: a publish costs ~25 us even unheard.
         if self._truth_pub.get_subscription_count():
-            self._truth_pub.publish(ground_truth_message(
-                obs.truth, stamp, cfg.world_frame_id, cfg.com_frame_id, out=self._truth_msg))
+            self._truth_pub.publish(ground_truth_bytes(
+                obs.truth, stamp, cfg.world_frame_id, cfg.com_frame_id))
         if self._foot_pub.get_subscription_count():
-            self._foot_pub.publish(foot_message(
-                obs.truth, stamp, cfg.world_frame_id, out=self._foot_msg))
+            self._foot_pub.publish(foot_bytes(obs.truth, stamp, cfg.world_frame_id))

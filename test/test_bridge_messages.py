@@ -3,12 +3,15 @@
 import math
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import Vector3
+from geometry_msgs.msg import PointStamped, Vector3
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
+from rclpy.serialization import deserialize_message, serialize_message
 from scipy.spatial.transform import Rotation
+from sensor_msgs.msg import Imu, JointState
 
 from sim_bridge import messages
 from sim_bridge.command_filter import CommandFilter
@@ -64,16 +67,17 @@ def test_clock():
 def test_joint_state_fields_and_order():
     stamp = messages.stamp_from_nanoseconds(12_000_000)
     reading = joints()
-    msg = messages.joint_state_message(reading, stamp)
+    msg = deserialize_message(messages.joint_state_bytes(reading, stamp), JointState)
     assert msg.header.stamp == stamp
     assert msg.name == list(NAMES)
     np.testing.assert_array_equal(msg.position, reading.position)
     np.testing.assert_array_equal(msg.velocity, reading.velocity)
     np.testing.assert_array_equal(msg.effort, reading.effort)
-    renamed = messages.joint_state_message(reading, stamp, ['a', 'b', 'c', 'd'])
+    renamed = deserialize_message(
+        messages.joint_state_bytes(reading, stamp, ['a', 'b', 'c', 'd']), JointState)
     assert renamed.name == ['a', 'b', 'c', 'd']
     with pytest.raises(messages.MessageConversionError, match='4 values for 3 names'):
-        messages.joint_state_message(reading, stamp, ['a', 'b', 'c'])
+        messages.joint_state_bytes(reading, stamp, ['a', 'b', 'c'])
 
 
 def test_covariance_diagonal():
@@ -84,12 +88,12 @@ def test_covariance_diagonal():
         messages.covariance_diagonal(math.inf)
 
 
-def test_imu_message():
+def test_imu_bytes():
     quat = Rotation.from_euler('y', 0.3).as_quat()  # x, y, z, w
     reading = ImuReading(quat, np.array([0.0, 0.7, 0.0]), np.array([0.1, 0.0, 9.8]))
     stamp = messages.stamp_from_nanoseconds(5)
-    msg = messages.imu_message(reading, stamp, 'imu_link',
-                               messages.ImuVariances(1e-6, -1.0, 0.01))
+    msg = deserialize_message(messages.imu_bytes(reading, stamp, 'imu_link',
+                                                 messages.ImuVariances(1e-6, -1.0, 0.01)), Imu)
     assert msg.header.frame_id == 'imu_link' and msg.header.stamp == stamp
     got = [msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w]
     np.testing.assert_allclose(got, quat)
@@ -105,14 +109,14 @@ def test_imu_rejects_bad_readings():
     stamp = messages.stamp_from_nanoseconds(0)
     bad_quat = ImuReading(np.array([0.0, 0.0, 0.0, 2.0]), np.zeros(3), np.zeros(3))
     with pytest.raises(messages.MessageConversionError, match='not a unit quaternion'):
-        messages.imu_message(bad_quat, stamp, 'imu_link')
+        messages.imu_bytes(bad_quat, stamp, 'imu_link')
     nan = ImuReading(np.array([0.0, 0.0, 0.0, 1.0]), np.array([0.0, math.nan, 0.0]),
                      np.zeros(3))
     with pytest.raises(messages.MessageConversionError, match='angular_velocity_body'):
-        messages.imu_message(nan, stamp, 'imu_link')
+        messages.imu_bytes(nan, stamp, 'imu_link')
     short = ImuReading(np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3), np.zeros(2))
     with pytest.raises(messages.MessageConversionError, match='must have 3 values, got 2'):
-        messages.imu_message(short, stamp, 'imu_link')
+        messages.imu_bytes(short, stamp, 'imu_link')
 
 
 @settings(max_examples=50, deadline=None)
@@ -124,10 +128,10 @@ def test_pitch_quaternion_tilts_trunk_up_axis_forward(theta):
     np.testing.assert_allclose(up, [math.sin(theta), 0.0, math.cos(theta)], atol=1e-12)
 
 
-def test_ground_truth_message():
+def test_ground_truth_bytes():
     stamp = messages.stamp_from_nanoseconds(42)
     gt = truth(theta=0.2)
-    msg = messages.ground_truth_message(gt, stamp, 'world', 'com')
+    msg = deserialize_message(messages.ground_truth_bytes(gt, stamp, 'world', 'com'), Odometry)
     assert msg.header.frame_id == 'world' and msg.child_frame_id == 'com'
     p = msg.pose.pose.position
     assert (p.x, p.y, p.z) == (0.01, 0.0, 0.4)
@@ -138,7 +142,93 @@ def test_ground_truth_message():
     assert msg.twist.twist.angular.y == -0.5
     assert not any(msg.pose.covariance) and not any(msg.twist.covariance)
     with pytest.raises(messages.MessageConversionError, match='trunk_pitch = nan'):
-        messages.ground_truth_message(truth(theta=math.nan), stamp)
+        messages.ground_truth_bytes(truth(theta=math.nan), stamp)
+
+
+def test_foot_bytes():
+    msg = deserialize_message(messages.foot_bytes(
+        truth(), messages.stamp_from_nanoseconds(7), 'world'), PointStamped)
+    assert msg.header.frame_id == 'world' and msg.header.stamp.nanosec == 7
+    assert (msg.point.x, msg.point.y, msg.point.z) == (0.0, 0.0, 0.02)
+
+
+# ROS strings are C strings of UTF-8: no NUL inside, no lone surrogates.
+TEXT = st.text(alphabet=st.characters(blacklist_categories=('Cs',), blacklist_characters='\x00'),
+               max_size=12)
+VALUE = st.floats(-1e6, 1e6)
+TIME_NS = st.integers(min_value=0, max_value=2 ** 31 * 10 ** 9 - 1)
+
+
+def _is_rclpys(data, msg):
+    """
+    Check that ``data`` is ``msg``: rclpy reads it back, rosbags writes the same bytes.
+
+    rclpy's own bytes are no reference byte for byte: its padding bytes are
+    whatever its buffer held, and its length is its size estimate (up to 8
+    bytes of slack at the end, which rosbags' strict reader refuses).
+    """
+    assert isinstance(data, bytes) and data[:4] == bytes(serialize_message(msg))[:4]
+    assert deserialize_message(data, type(msg)) == msg
+    from rosbags.typesys import get_typestore, Stores
+    store = get_typestore(Stores.ROS2_JAZZY)
+    name = type(msg).__module__.split('.')[0] + '/msg/' + type(msg).__name__
+    assert bytes(store.serialize_cdr(store.deserialize_cdr(data, name), name)) == data
+
+
+@settings(deadline=None)
+@given(TIME_NS, st.lists(TEXT, max_size=6), st.data())
+def test_joint_state_bytes_are_rclpys(time_ns, names, data):
+    # What rclpy's serializer writes for the same message, read back by rclpy.
+    n = len(names)
+    columns = [np.array(data.draw(st.lists(VALUE, min_size=n, max_size=n))) for _ in range(3)]
+    reading = JointReading(tuple(names), *columns)
+    stamp = messages.stamp_from_nanoseconds(time_ns)
+    msg = JointState()
+    msg.header.stamp = stamp
+    msg.name = list(names)
+    msg.position, msg.velocity, msg.effort = (c.tolist() for c in columns)
+    _is_rclpys(messages.joint_state_bytes(reading, stamp), msg)
+
+
+@settings(deadline=None)
+@given(TIME_NS, TEXT, st.floats(-3.0, 3.0), st.lists(VALUE, min_size=6, max_size=6),
+       st.sampled_from([0.0, 1e-6, -1.0, 0.25]))
+def test_imu_bytes_are_rclpys(time_ns, frame_id, theta, values, variance):
+    quat = Rotation.from_euler('y', theta).as_quat()
+    reading = ImuReading(quat, np.array(values[:3]), np.array(values[3:]))
+    stamp = messages.stamp_from_nanoseconds(time_ns)
+    variances = messages.ImuVariances(variance, -1.0, 0.5 * variance)
+    msg = Imu()
+    msg.header.stamp, msg.header.frame_id = stamp, frame_id
+    o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    o.x, o.y, o.z, o.w = (float(v) for v in quat)
+    w.x, w.y, w.z = values[:3]
+    a.x, a.y, a.z = values[3:]
+    msg.orientation_covariance = messages.covariance_diagonal(variance)
+    msg.angular_velocity_covariance = messages.covariance_diagonal(-1.0)
+    msg.linear_acceleration_covariance = messages.covariance_diagonal(0.5 * variance)
+    _is_rclpys(messages.imu_bytes(reading, stamp, frame_id, variances), msg)
+
+
+@settings(deadline=None)
+@given(TIME_NS, TEXT, TEXT, st.floats(-3.0, 3.0), st.lists(VALUE, min_size=10, max_size=10))
+def test_ground_truth_and_foot_bytes_are_rclpys(time_ns, frame_id, child, theta, values):
+    gt = GroundTruth(np.array(values[0:3]), np.array(values[3:6]), np.array(values[6:9]),
+                     theta, values[9], np.zeros(3), False)
+    stamp = messages.stamp_from_nanoseconds(time_ns)
+    odom = Odometry()
+    odom.header.stamp, odom.header.frame_id, odom.child_frame_id = stamp, frame_id, child
+    p, q = odom.pose.pose.position, odom.pose.pose.orientation
+    p.x, p.y, p.z = values[0:3]
+    q.x, q.y, q.z, q.w = 0.0, math.sin(0.5 * theta), 0.0, math.cos(0.5 * theta)
+    v = odom.twist.twist.linear
+    v.x, v.y, v.z = values[3:6]
+    odom.twist.twist.angular.y = values[9]
+    _is_rclpys(messages.ground_truth_bytes(gt, stamp, frame_id, child), odom)
+    foot = PointStamped()
+    foot.header.stamp, foot.header.frame_id = stamp, frame_id
+    foot.point.x, foot.point.y, foot.point.z = values[6:9]
+    _is_rclpys(messages.foot_bytes(gt, stamp, frame_id), foot)
 
 
 def test_vector3_values():
@@ -220,9 +310,9 @@ def test_real_plant_observation_converts_consistently():
     try:
         obs = plant.reset(theta=0.1)
         stamp = messages.stamp_from_nanoseconds(0)
-        imu = messages.imu_message(obs.imu, stamp, 'imu_link')
-        odom = messages.ground_truth_message(obs.truth, stamp)
-        js = messages.joint_state_message(obs.joints, stamp)
+        imu = deserialize_message(messages.imu_bytes(obs.imu, stamp, 'imu_link'), Imu)
+        odom = deserialize_message(messages.ground_truth_bytes(obs.truth, stamp), Odometry)
+        js = deserialize_message(messages.joint_state_bytes(obs.joints, stamp), JointState)
     finally:
         plant.close()
     q_imu = [imu.orientation.x, imu.orientation.y, imu.orientation.z, imu.orientation.w]
@@ -236,21 +326,24 @@ def test_real_plant_observation_converts_consistently():
     assert imu.linear_acceleration.z == pytest.approx(9.81 * math.cos(0.1), rel=1e-3)
 
 
-def test_filling_a_reused_message_equals_building_a_new_one():
-    stamp_a = messages.stamp_from_nanoseconds(1_000_000)
-    stamp_b = messages.stamp_from_nanoseconds(2_000_000)
+def test_messages_of_other_shapes_in_turn_keep_their_own_layout():
+    # The layouts are cached per frame id and joint names: alternating shapes
+    # must each read back as their own message.
+    stamp = messages.stamp_from_nanoseconds(2_000_000)
     quat = Rotation.from_euler('y', -0.2).as_quat()
-    imu_a = ImuReading(np.array([0.0, 0.0, 0.0, 1.0]), np.array([0.1, 0.2, 0.3]),
-                       np.array([0.0, 0.0, 9.81]))
-    imu_b = ImuReading(quat, np.array([0.0, -0.4, 0.0]), np.array([0.5, 0.0, 9.7]))
-    reused_imu = messages.imu_message(imu_a, stamp_a, 'imu_link')
-    reused_js = messages.joint_state_message(joints(), stamp_a)
-    reused_gt = messages.ground_truth_message(truth(0.1), stamp_a)
-    other = JointReading(NAMES, np.zeros(4), np.ones(4), -np.ones(4))
-    variances = messages.ImuVariances(0.1, 0.2, -1.0)
-    assert messages.imu_message(imu_b, stamp_b, 'imu2', variances, out=reused_imu) == \
-        messages.imu_message(imu_b, stamp_b, 'imu2', variances)
-    assert messages.joint_state_message(other, stamp_b, out=reused_js) == \
-        messages.joint_state_message(other, stamp_b)
-    assert messages.ground_truth_message(truth(-0.3), stamp_b, 'w', 'c', out=reused_gt) == \
-        messages.ground_truth_message(truth(-0.3), stamp_b, 'w', 'c')
+    imu = ImuReading(quat, np.array([0.0, -0.4, 0.0]), np.array([0.5, 0.0, 9.7]))
+    three = JointReading(NAMES[:3], np.zeros(3), np.ones(3), -np.ones(3))
+    for _ in range(2):
+        for frame, names in (('imu_link', NAMES), ('i', ('a', 'bb', 'ccc', 'dddd')),
+                             ('a_much_longer_frame', NAMES[:3])):
+            got = deserialize_message(messages.imu_bytes(imu, stamp, frame), Imu)
+            assert got.header.frame_id == frame and got.angular_velocity.y == -0.4
+            reading = three if len(names) == 3 else joints()
+            js = deserialize_message(messages.joint_state_bytes(reading, stamp, names),
+                                     JointState)
+            assert js.name == list(names)
+            np.testing.assert_array_equal(js.effort, reading.effort)
+            odom = deserialize_message(
+                messages.ground_truth_bytes(truth(-0.3), stamp, frame, frame + 'c'), Odometry)
+            assert (odom.header.frame_id, odom.child_frame_id) == (frame, frame + 'c')
+            assert odom.twist.twist.angular.y == -0.5
