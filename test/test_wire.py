@@ -216,3 +216,45 @@ def test_unreadable_bytes_raise_what_the_sensor_input_counts():
         wire.joint_sample_from_bytes(garbage, wire.JointStateReader())
     with pytest.raises(wire.WireFormatError, match='expected bytes'):
         wire.read_imu('not bytes')
+
+
+def test_the_observers_messages_fall_back_to_rclpy_when_not_plain_cdr():
+    # Big-endian buffers written by rosbags (an independent CDR writer): the
+    # readers refuse them, the *_from_bytes functions read them with rclpy.
+    from rosbags.typesys import get_typestore, Stores
+    import numpy
+    store = get_typestore(Stores.ROS2_JAZZY)
+    T = store.types
+    header = T['std_msgs/msg/Header'](
+        stamp=T['builtin_interfaces/msg/Time'](sec=7, nanosec=250_000_000), frame_id='world')
+    vector = T['geometry_msgs/msg/Vector3']
+    odometry = T['nav_msgs/msg/Odometry'](
+        header=header, child_frame_id='com',
+        pose=T['geometry_msgs/msg/PoseWithCovariance'](
+            pose=T['geometry_msgs/msg/Pose'](
+                position=T['geometry_msgs/msg/Point'](x=0.1, y=0.0, z=0.4),
+                orientation=T['geometry_msgs/msg/Quaternion'](x=0.0, y=0.2, z=0.0, w=0.9)),
+            covariance=numpy.zeros(36)),
+        twist=T['geometry_msgs/msg/TwistWithCovariance'](
+            twist=T['geometry_msgs/msg/Twist'](linear=vector(x=0.3, y=0.0, z=0.0),
+                                               angular=vector(x=0.0, y=-0.5, z=0.0)),
+            covariance=numpy.zeros(36)))
+    point = T['geometry_msgs/msg/PointStamped'](
+        header=header, point=T['geometry_msgs/msg/Point'](x=1.0, y=2.0, z=3.0))
+    array = T['std_msgs/msg/Float64MultiArray'](
+        layout=T['std_msgs/msg/MultiArrayLayout'](
+            dim=[T['std_msgs/msg/MultiArrayDimension'](label='hips', size=2, stride=2)],
+            data_offset=0),
+        data=numpy.array([4.0, -5.0]))
+    cases = [(odometry, 'nav_msgs/msg/Odometry', wire.read_odometry, wire.odometry_from_bytes,
+              (7.25, (0.1, 0.0, 0.4), (0.0, 0.2, 0.0, 0.9), (0.3, 0.0, 0.0), (0.0, -0.5, 0.0))),
+             (point, 'geometry_msgs/msg/PointStamped', wire.read_point_stamped,
+              wire.point_stamped_from_bytes, (7.25, (1.0, 2.0, 3.0))),
+             (array, 'std_msgs/msg/Float64MultiArray', wire.read_float64_array,
+              wire.float64_array_from_bytes, (4.0, -5.0))]
+    for msg, name, read, from_bytes, expected in cases:
+        big = bytes(store.serialize_cdr(msg, name, little_endian=False))
+        little = bytes(store.serialize_cdr(msg, name))
+        with pytest.raises(wire.WireFormatError, match='not little-endian'):
+            read(big)
+        assert from_bytes(big) == expected == read(little) == from_bytes(little), name

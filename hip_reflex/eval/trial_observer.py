@@ -46,10 +46,8 @@ class TrialObserver:
         self._commands = []  # (wall, efforts)
         self._state_raw = []  # (tag, bytes) of the ground truth and foot, as they came
         self._command_raw = []  # (wall, bytes)
-        self._readers = {  # (the CDR reader, the message type rclpy reads otherwise)
-            _TRUTH: (wire.read_odometry, Odometry), _FOOT: (wire.read_point_stamped, PointStamped),
-            'commands': (wire.read_float64_array, Float64MultiArray)}
-        self._not_cdr = wire.WireFormatError
+        self._read_truth, self._read_foot = wire.odometry_from_bytes, wire.point_stamped_from_bytes
+        self._read_command = wire.float64_array_from_bytes
         self.diagnostics = {}
         self._max_speed = 0.0
         self._max_height = 0.0
@@ -102,34 +100,17 @@ class TrialObserver:
         """Return the effort commands so far: (wall-clock receive time [s], efforts)."""
         raw, self._command_raw[:] = list(self._command_raw), []
         for wall, data in raw:
-            self._commands.append((wall, self._read('commands', data)))
+            self._commands.append((wall, self._read_command(data)))
         return self._commands
-
-    def _read(self, kind, data):
-        """Read ``data`` of ``kind`` as the CDR reader does (with rclpy if not plain CDR)."""
-        reader, msg_type = self._readers[kind]
-        try:
-            return reader(data)
-        except self._not_cdr:
-            from rclpy.serialization import deserialize_message
-            msg = deserialize_message(data, msg_type)
-        if kind == 'commands':
-            return tuple(msg.data)
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        if kind == _FOOT:
-            return t, (msg.point.x, msg.point.y, msg.point.z)
-        p, q = msg.pose.pose.position, msg.pose.pose.orientation
-        v, w = msg.twist.twist.linear, msg.twist.twist.angular
-        return t, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w), (v.x, v.y, v.z), (w.x, w.y, w.z)
 
     def _read_state(self) -> None:
         """Read the ground truth and foot messages that came since the last call."""
         raw, self._state_raw[:] = list(self._state_raw), []
         for tag, data in raw:
             if tag == _FOOT:
-                self._last_foot_x = self._read(_FOOT, data)[1][0]
+                self._last_foot_x = self._read_foot(data)[1][0]
                 continue
-            t, p, q, v, w = self._read(_TRUTH, data)
+            t, p, q, v, w = self._read_truth(data)
             self._truth.append((t, p[0] - self._last_foot_x, v[0],
                                 2.0 * math.atan2(q[1], q[3]), w[1], p[2]))
             speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])

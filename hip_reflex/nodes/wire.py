@@ -31,15 +31,19 @@ machine whose reflex and simulator it watches.
 
 import struct
 
+from geometry_msgs.msg import PointStamped
 from hip_reflex.errors import InvalidInput
 from hip_reflex.estimation.samples import ImuSample, JointSample
 from hip_reflex.nodes import conversions
+from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64MultiArray
 
 __all__ = ['WireFormatError', 'JointStateReader', 'read_float64_array', 'read_imu',
-           'read_odometry', 'read_point_stamped', 'imu_sample_from_bytes',
-           'joint_sample_from_bytes']
+           'read_odometry', 'read_point_stamped', 'float64_array_from_bytes',
+           'imu_sample_from_bytes', 'joint_sample_from_bytes', 'odometry_from_bytes',
+           'point_stamped_from_bytes']
 
 _ORIGIN = 4  # alignment is relative to the end of the encapsulation header
 _CDR_LE = b'\x00\x01'  # the encapsulation kind read here
@@ -274,3 +278,33 @@ def imu_sample_from_bytes(data) -> ImuSample:
         return read_imu(data)
     except WireFormatError:
         return conversions.imu_sample_from_msg(deserialize_message(data, Imu))
+
+
+def odometry_from_bytes(data):
+    """Return :func:`read_odometry` of serialized Odometry bytes (rclpy if not CDR)."""
+    try:
+        return read_odometry(data)
+    except WireFormatError:
+        msg = deserialize_message(data, Odometry)
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    v, w = msg.twist.twist.linear, msg.twist.twist.angular
+    return (conversions.stamp_to_seconds(msg.header.stamp), (p.x, p.y, p.z),
+            (q.x, q.y, q.z, q.w), (v.x, v.y, v.z), (w.x, w.y, w.z))
+
+
+def point_stamped_from_bytes(data):
+    """Return :func:`read_point_stamped` of serialized PointStamped bytes (rclpy if not CDR)."""
+    try:
+        return read_point_stamped(data)
+    except WireFormatError:
+        msg = deserialize_message(data, PointStamped)
+    return conversions.stamp_to_seconds(msg.header.stamp), (msg.point.x, msg.point.y,
+                                                            msg.point.z)
+
+
+def float64_array_from_bytes(data):
+    """Return :func:`read_float64_array` of serialized bytes (rclpy if not CDR)."""
+    try:
+        return read_float64_array(data)
+    except WireFormatError:
+        return tuple(deserialize_message(data, Float64MultiArray).data)
