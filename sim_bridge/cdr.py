@@ -13,13 +13,17 @@ faster serializer of its own (``serialize_message`` converts the same way),
 so the bytes are written here and published as they are (``Publisher.publish``
 takes ``bytes``).
 
-The format is what rclpy's serializer writes on this little-endian machine,
-and what :mod:`hip_reflex.nodes.wire` reads: plain CDR (XCDR1), a 4-byte
-encapsulation header ``00 01 00 00``, then the fields in declaration order,
-each aligned to its size (8 for float64) relative to the end of that header;
-a string is a uint32 length (with its NUL) and its bytes, a sequence a uint32
-count and its items, a fixed array its items only.  ``test/test_bridge_messages.py``
-checks every message byte for byte against ``rclpy.serialization.serialize_message``.
+The format is the layout rclpy's serializer writes on this little-endian
+machine, and what :mod:`hip_reflex.nodes.wire` reads: plain CDR (XCDR1), a
+4-byte encapsulation header ``00 01 00 00``, then the fields in declaration
+order, each aligned to its size (8 for float64) relative to the end of that
+header; a string is a uint32 length (with its NUL) and its bytes, a sequence
+a uint32 count and its items, a fixed array its items only.  Padding bytes
+are zeros and nothing trails the last field (rclpy leaves whatever its
+buffer held in the padding and may report a few bytes of slack as length).
+``test/test_bridge_messages.py`` checks, for any content, that rclpy reads
+every message back as the message it stands for and that rosbags, an
+independent CDR implementation, writes exactly the same bytes.
 
 A stamped message here is ``header.stamp``, then strings and string
 sequences that do not change from one message to the next (frame ids, joint

@@ -3,8 +3,8 @@ The bridge's state topics as serialized messages: joint states, IMU, ground trut
 
 Each function converts one reading of the plant (:mod:`sim_bridge.observation`,
 read only through its attributes) into the CDR bytes of its message
-(:mod:`sim_bridge.cdr`: what rclpy's serializer writes, published as they
-are), after checking it. Frames follow ``docs/conventions.md``: world is
+(:mod:`sim_bridge.cdr`: what rclpy reads as that message; the bridge
+publishes them as they are), after checking it. Frames follow ``docs/conventions.md``: world is
 REP-103 (x forward, z up), trunk pitch ``theta`` is a rotation about +y, the
 IMU sits at the trunk CoM aligned with the trunk.
 """
