@@ -15,7 +15,8 @@ import subprocess
 from hip_reflex.eval.faults import NO_FAULTS
 from hip_reflex.eval.sweep_cli import main
 from hip_reflex.eval.sweep_engine import probe_episode, run_sweep, sweep_client, SweepError
-from hip_reflex.eval.sweep_montecarlo import config_of, LABELS, montecarlo_episode
+from hip_reflex.eval.sweep_montecarlo import (config_of, LABELS, montecarlo_episode, summarise,
+                                              targets, wilson)
 from hip_reflex.eval.sweep_store import (EPISODES_JSONL, EpisodeStore, flatten, SweepStoreError,
                                          WALL_COLUMNS)
 import pytest
@@ -164,3 +165,36 @@ def test_the_users_protocol_stands_then_pushes_and_times_recovery_from_the_push(
     assert 'stand_s' not in _summary(two_workers)['parameters']  # the push at reset
     with pytest.raises(SystemExit):
         main(ARGS + ['--stand', '-1', '--out', str(tmp_path / 'bad')])
+
+
+def _records(fraction, controller, recovered, n):
+    return [{'fraction': fraction, 'x_dot0': fraction, 'controller': controller,
+             'recovered': k < recovered, 'fallen': False, 'recovery_time_s': 1.0}
+            for k in range(n)]
+
+
+def test_targets_pool_the_push_sizes_for_every_reflex_and_compare_with_the_baseline():
+    records = (_records(0.25, 'closed_loop', 300, 300) + _records(0.5, 'closed_loop', 299, 300)
+               + _records(0.8, 'closed_loop', 200, 300)
+               + _records(0.25, 'closed_loop_payload', 118, 300)
+               + _records(0.5, 'closed_loop_payload', 88, 300)
+               + _records(0.25, 'lqr_fixed', 250, 300) + _records(0.5, 'lqr_fixed', 100, 300))
+    rows = {r['target']: r for r in targets(summarise(records))}
+    half = rows['closed-loop reflex recovers >= 99% of pushes up to 50% of its fault-free limit']
+    low, high = wilson(599, 600)  # the one failure 600 episodes allow (docs/robustness.md 4.4)
+    assert half['met'] and half['ci_low_met'] and low >= 0.99
+    assert half['detail'] == f'599/600 = {599 / 600:.3f} (95 % CI {low:.3f}-{high:.3f})'
+    eight = rows['closed-loop reflex recovers >= 90% of pushes up to 80% of its fault-free limit']
+    assert not eight['met'] and eight['detail'].startswith('799/900 ')
+    # The payload variant gets its own rows (only the sizes it has), and its
+    # comparison with the baseline names the sizes where it recovers fewer.
+    label = LABELS['closed_loop_payload']
+    payload = rows[f'{label} recovers >= 99% of pushes up to 50% of its fault-free limit']
+    assert not payload['met'] and payload['detail'].startswith('206/600 ')
+    assert f'{label} recovers >= 90% of pushes up to 80% of its fault-free limit' in rows
+    versus = rows[f'{label} never recovers fewer pushes than the {LABELS["lqr_fixed"]}']
+    assert not versus['met']
+    assert versus['detail'] == 'fewer at fractions 0.25 (118 vs 250), 0.50 (88 vs 100)'
+    assert rows[f'closed-loop reflex never recovers fewer pushes than the '
+                f'{LABELS["lqr_fixed"]}']['detail'] == 'at no push size'
+    assert not any(LABELS['lqr'] in t for t in rows)  # no baseline row without its runs

@@ -197,37 +197,49 @@ def targets(table, baselines=('lqr_fixed', 'lqr')):
     """
     Check the robustness targets on a :func:`summarise` table.
 
-    For each of :data:`TARGETS` (pooled over the push sizes up to the
-    fraction): ``met`` if the rate reaches it, ``ci_low_met`` if the Wilson
-    lower bound does; then, per baseline present, whether the closed-loop
-    reflex never recovers fewer pushes at any push size.
+    For each closed-loop reflex in the table (``closed_loop`` and its
+    variants of :data:`VARIANTS`, such as ``closed_loop_payload``) and each of
+    :data:`TARGETS` (pooled over the push sizes up to the fraction): ``met``
+    if the rate reaches it, ``ci_low_met`` if the Wilson lower bound does;
+    then, per baseline present, whether that reflex never recovers fewer
+    pushes at any push size.
     """
     rows = {(r['fraction'], r['controller']): r for r in table}
     fractions = sorted({r['fraction'] for r in table})
+    present = {r['controller'] for r in table}
+    out = []
+    for reflex in [c for c in LABELS if c.startswith('closed_loop') and c in present]:
+        out.extend(_reflex_targets(rows, fractions, reflex, baselines))
+    return out
+
+
+def _reflex_targets(rows, fractions, reflex, baselines):
+    """Return the rows of :func:`targets` for one reflex controller key."""
+    label = LABELS[reflex]
     out = []
     for bound, rate in TARGETS:
-        sel = [rows[(f, 'closed_loop')] for f in fractions
-               if f <= bound + 1e-9 and (f, 'closed_loop') in rows]
+        sel = [rows[(f, reflex)] for f in fractions
+               if f <= bound + 1e-9 and (f, reflex) in rows]
         if not sel:
             continue
         ok = sum(r['recovered'] for r in sel)
         n = sum(r['n'] for r in sel)
         low, high = wilson(ok, n)
-        out.append({'target': f'closed-loop reflex recovers >= {rate:.0%} of pushes up to '
+        out.append({'target': f'{label} recovers >= {rate:.0%} of pushes up to '
                               f'{bound:.0%} of its fault-free limit',
                     'met': ok / n >= rate, 'ci_low_met': low >= rate,
                     'detail': f'{ok}/{n} = {ok / n:.3f} (95 % CI {low:.3f}-{high:.3f})'})
     for baseline in baselines:
-        common = [f for f in fractions if (f, 'closed_loop') in rows and (f, baseline) in rows]
+        common = [f for f in fractions if (f, reflex) in rows and (f, baseline) in rows]
         if not common:
             continue
-        worse = [f for f in common if rows[(f, 'closed_loop')]['recovered']
+        worse = [f for f in common if rows[(f, reflex)]['recovered']
                  < rows[(f, baseline)]['recovered']]
-        out.append({'target': f'closed-loop reflex never recovers fewer pushes than the '
+        out.append({'target': f'{label} never recovers fewer pushes than the '
                               f'{LABELS[baseline]}',
                     'met': not worse, 'ci_low_met': None,
                     'detail': 'fewer at fractions ' + ', '.join(
-                        f'{f:.2f} ({rows[(f, "closed_loop")]["recovered"]} vs '
+                        f'{f:.2f} ({rows[(f, reflex)]["recovered"]} vs '
                         f'{rows[(f, baseline)]["recovered"]})' for f in worse)
                     if worse else 'at no push size'})
     return out
