@@ -307,15 +307,20 @@ def test_malformed_and_rejected_samples_are_counted_and_never_used(rig):
 def set_remote(h, node_name, name, value):
     """Set a parameter through the node's set_parameters service (over DDS)."""
     client = h.node.create_client(SetParameters, f'/{node_name}/set_parameters')
-    assert h.spin_until(client.service_is_ready, 5.0)
-    if isinstance(value, list):
-        pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=value)
-    else:
-        pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
-    future = client.call_async(SetParameters.Request(
-        parameters=[ParameterMsg(name=name, value=pv)]))
-    assert h.spin_until(future.done, 5.0)
-    h.node.destroy_client(client)
+    try:
+        # Discovery of a new client's service: once took more than 5 s in CI on
+        # the loaded 2-core machine; the bound is on the middleware, not the node.
+        assert h.spin_until(client.service_is_ready, 15.0), f'/{node_name}/set_parameters'
+        if isinstance(value, list):
+            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                                double_array_value=value)
+        else:
+            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+        future = client.call_async(SetParameters.Request(
+            parameters=[ParameterMsg(name=name, value=pv)]))
+        assert h.spin_until(future.done, 5.0)
+    finally:
+        h.node.destroy_client(client)
     return future.result().results[0]
 
 
