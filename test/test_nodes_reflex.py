@@ -306,11 +306,18 @@ def test_malformed_and_rejected_samples_are_counted_and_never_used(rig):
 
 def set_remote(h, node_name, name, value):
     """Set a parameter through the node's set_parameters service (over DDS)."""
-    client = h.node.create_client(SetParameters, f'/{node_name}/set_parameters')
+    service = f'/{node_name}/set_parameters'
+    # In two full CI runs a new client never saw this service (15 s), while the
+    # module alone, and the same call to another stage just before, were fine:
+    # a client whose discovery is stuck is replaced by a fresh one (3 x 5 s).
+    for _ in range(3):
+        client = h.node.create_client(SetParameters, service)
+        if h.spin_until(client.service_is_ready, 5.0):
+            break
+        h.node.destroy_client(client)
+    else:
+        pytest.fail(f'{service} not discovered in 3 clients x 5 s')
     try:
-        # Discovery of a new client's service: once took more than 5 s in CI on
-        # the loaded 2-core machine; the bound is on the middleware, not the node.
-        assert h.spin_until(client.service_is_ready, 15.0), f'/{node_name}/set_parameters'
         if isinstance(value, list):
             pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
                                 double_array_value=value)
