@@ -29,6 +29,7 @@ they cost the observer half a core (measured: 52 % against 27 % raw) on the
 machine whose reflex and simulator it watches.
 """
 
+import functools
 import struct
 
 from geometry_msgs.msg import PointStamped
@@ -72,6 +73,25 @@ def _check_kind(data):
                               f'{bytes(data[:2]).hex()!r}')
 
 
+def _reader(what):
+    """
+    Decorate the reader of one message type (``what``: 'an Imu', ...).
+
+    The decorated reader checks the encapsulation first, and turns a buffer
+    that ends too soon or holds bad text into :class:`WireFormatError`.
+    """
+    def decorate(read):
+        @functools.wraps(read)
+        def checked(data):
+            _check_kind(data)
+            try:
+                return read(data)
+            except (struct.error, UnicodeDecodeError) as exc:
+                raise WireFormatError(f'not {what}: {exc}') from None
+        return checked
+    return decorate
+
+
 def _aligned(pos, size):
     """Return ``pos`` moved up to a multiple of ``size`` from the origin."""
     return pos + (-(pos - _ORIGIN) % size)
@@ -90,6 +110,13 @@ def _text(data, pos, length):
     if length == 0 or end > len(data) or data[end - 1] != 0:
         raise WireFormatError(f'bad string of length {length} at byte {pos}')
     return data[pos:end - 1].decode('utf-8')
+
+
+def _string(data, pos):
+    """Read the CDR string at ``pos`` (aligned to 4 first); return (text, position after)."""
+    pos = _aligned(pos, 4)
+    length, = _UINT32.unpack_from(data, pos)
+    return _text(data, pos + 4, length), pos + 4 + length
 
 
 def _doubles(data, pos):
@@ -156,13 +183,12 @@ class JointStateReader:
             raise WireFormatError(f'{count} joint names cannot fit in {len(data)} bytes')
         names = []
         for _ in range(count):
-            pos = _aligned(pos, 4)
-            length, = _UINT32.unpack_from(data, pos)
-            names.append(_text(data, pos + 4, length))
-            pos += 4 + length
+            name, pos = _string(data, pos)
+            names.append(name)
         return tuple(names), pos
 
 
+@_reader('an Imu')
 def read_imu(data) -> ImuSample:
     """
     Return the :class:`ImuSample` of one serialized ``sensor_msgs/Imu``.
@@ -173,24 +199,13 @@ def read_imu(data) -> ImuSample:
         If ``data`` is not a plain-CDR Imu.
 
     """
-    _check_kind(data)
-    try:
-        stamp, frame_id, pos = _header(data)
-        v = _IMU_BODY.unpack_from(data, _aligned(pos, 8))
-    except (struct.error, UnicodeDecodeError) as exc:
-        raise WireFormatError(f'not an Imu: {exc}') from None
+    stamp, frame_id, pos = _header(data)
+    v = _IMU_BODY.unpack_from(data, _aligned(pos, 8))
     return ImuSample(stamp=stamp, orientation_xyzw=v[0:4], angular_velocity=v[13:16],
                      linear_acceleration=v[25:28], frame_id=frame_id)
 
 
-def _string_end(data, pos):
-    """Return the position after the CDR string at ``pos`` (aligned to 4 first)."""
-    pos = _aligned(pos, 4)
-    length, = _UINT32.unpack_from(data, pos)
-    _text(data, pos + 4, length)
-    return pos + 4 + length
-
-
+@_reader('an Odometry')
 def read_odometry(data):
     """
     Read a serialized ``nav_msgs/Odometry``.
@@ -208,19 +223,16 @@ def read_odometry(data):
         If ``data`` is not a plain-CDR Odometry.
 
     """
-    _check_kind(data)
-    try:
-        stamp, _, pos = _header(data)
-        pos = _aligned(_string_end(data, pos), 8)  # child_frame_id
-        if pos + 8 * (7 + 36 + 6 + 36) > len(data):  # the twist's covariance included
-            raise WireFormatError(f'an Odometry runs past the end of its {len(data)} bytes')
-        pose = _POSE.unpack_from(data, pos)
-        twist = _TWIST.unpack_from(data, pos + 8 * (7 + 36))
-    except (struct.error, UnicodeDecodeError) as exc:
-        raise WireFormatError(f'not an Odometry: {exc}') from None
+    stamp, _, pos = _header(data)
+    pos = _aligned(_string(data, pos)[1], 8)  # after child_frame_id
+    if pos + 8 * (7 + 36 + 6 + 36) > len(data):  # the twist's covariance included
+        raise WireFormatError(f'an Odometry runs past the end of its {len(data)} bytes')
+    pose = _POSE.unpack_from(data, pos)
+    twist = _TWIST.unpack_from(data, pos + 8 * (7 + 36))
     return stamp, pose[0:3], pose[3:7], twist[0:3], twist[3:6]
 
 
+@_reader('a PointStamped')
 def read_point_stamped(data):
     """
     Read a serialized ``geometry_msgs/PointStamped``: ``(stamp [s], (x, y, z))``.
@@ -231,15 +243,11 @@ def read_point_stamped(data):
         If ``data`` is not a plain-CDR PointStamped.
 
     """
-    _check_kind(data)
-    try:
-        stamp, _, pos = _header(data)
-        point = _POINT.unpack_from(data, _aligned(pos, 8))
-    except (struct.error, UnicodeDecodeError) as exc:
-        raise WireFormatError(f'not a PointStamped: {exc}') from None
-    return stamp, point
+    stamp, _, pos = _header(data)
+    return stamp, _POINT.unpack_from(data, _aligned(pos, 8))
 
 
+@_reader('a Float64MultiArray')
 def read_float64_array(data):
     """
     Read a serialized ``std_msgs/Float64MultiArray``: its ``data`` as a tuple.
@@ -250,18 +258,13 @@ def read_float64_array(data):
         If ``data`` is not a plain-CDR Float64MultiArray.
 
     """
-    _check_kind(data)
-    try:
-        count, = _UINT32.unpack_from(data, _ORIGIN)  # layout.dim
-        if 12 * count > len(data):
-            raise WireFormatError(f'{count} dimensions cannot fit in {len(data)} bytes')
-        pos = _ORIGIN + 4
-        for _ in range(count):  # label, size, stride
-            pos = _aligned(_string_end(data, pos), 4) + 8
-        values, _ = _doubles(data, pos + 4)  # after layout.data_offset
-    except (struct.error, UnicodeDecodeError) as exc:
-        raise WireFormatError(f'not a Float64MultiArray: {exc}') from None
-    return values
+    count, = _UINT32.unpack_from(data, _ORIGIN)  # layout.dim
+    if 12 * count > len(data):
+        raise WireFormatError(f'{count} dimensions cannot fit in {len(data)} bytes')
+    pos = _ORIGIN + 4
+    for _ in range(count):  # label, size, stride
+        pos = _aligned(_string(data, pos)[1], 4) + 8
+    return _doubles(data, pos + 4)[0]  # after layout.data_offset
 
 
 def joint_sample_from_bytes(data, reader: JointStateReader) -> JointSample:
