@@ -110,7 +110,7 @@ def main():
     parser.add_argument('--bandwidth', type=float, default=None,
                         help="the observer's double pole -p [1/s]")
     parser.add_argument('--offset-bandwidth', type=float, default=None,
-                        help="the CoM offset's observer pole [1/s]")
+                        help="the CoM filter's offset bandwidth [1/s]")
     parser.add_argument('--no-rest-start', action='store_true')
     parser.add_argument('--recovery-seeds', type=int, default=0,
                         help='instead: recovery times [s] of the nominal robot in the '

@@ -38,7 +38,7 @@
     payload:
       enabled: false
       bandwidth: 8.0          # [1/s] the hold torque observer's double pole
-      offset_bandwidth: 1.0   # [1/s] the CoM offset observer's (angular momentum)
+      offset_bandwidth: 5.6   # [1/s] the CoM filter's offset bandwidth (angular momentum)
     margin_warn: 0.2          # [-] WARN when 1 - |S0|/Phi is below this
     # The IMU: its frame (samples in another frame are rejected; '' = not checked)
     # and its mounting on the trunk, roll/pitch/yaw of the IMU frame in the trunk

@@ -354,8 +354,7 @@ class Commander:
             self._mode = Mode.STANDING
             self._reason = 'sensors back: LQR'
         payload = self._payload
-        payload.observe(now, state, self._params,  # with the last tick's command
-                        fit=self._mode is Mode.STANDING and self._orbit is None)
+        payload.observe(now, state, self._params)  # with the last tick's command
 
         if event is not None:
             self._cold.clear()

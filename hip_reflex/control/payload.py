@@ -16,24 +16,30 @@ The payload (paper section 3's LIPFM plus what it leaves out): the true CoM
 is ``x_true = x + b + d(theta) - d(0)`` and the trunk's weight pulls on the
 hip with ``-m g d(theta)``, ``d = p_x cos(theta) + p_z sin(theta)`` (``p`` the
 trunk CoM's offset from the hip, fore and up, times ``m_trunk / m``; ``b``
-the CoM offset at the upright).  Two observers, each a double pole:
+the CoM offset at the upright).  Two observers:
 
-* **the hold**, on the trunk's rate: ``J theta_ddot = tau + m g d``, with
-  ``d`` its disturbance state (``v_hat_dot = (tau + m g d_hat) / J + 2 p e``,
-  ``d_hat_dot = p^2 J e / (m g)``, ``e = theta_dot - v_hat``, ``p =
+* **the hold**, on the trunk's rate, a double pole: ``J theta_ddot = tau + m g
+  d``, with ``d`` its disturbance state (``v_hat_dot = (tau + m g d_hat) / J +
+  2 p e``, ``d_hat_dot = p^2 J e / (m g)``, ``e = theta_dot - v_hat``, ``p =
   bandwidth``);
-* **the CoM offset**, on the angular momentum about the feet over ``m z0``,
-  ``w = x_dot + J theta_dot / (m z0)``, whose rate ``omega^2 x_true`` holds no
-  torque: ``b`` is observed apart from the hold (``p = offset_bandwidth``).
+* **the CoM**, on the angular momentum about the feet over ``m z0``, ``w =
+  x_dot + J theta_dot / (m z0)``, whose rate ``omega^2 x_true = omega^2 (x + b
+  + p_x (cos - 1) + p_z sin)`` holds no torque: a Kalman filter of ``(w, b,
+  p_z)`` (:meth:`PayloadEstimate._filter`), ``b`` and ``p_z`` random walks.
+  ``p_z`` is told from ``b`` by the pitch it comes with.
 
 The hold's observer is ``_START_GAIN`` times faster at the first sample, down
 to 1 over ``settle_time``, as a Kalman gain falls from a wide prior (the
 offset starts from the rest instead).
 
-``p_z`` (a CoM above the hip, which makes the upright unstable for the tuned
-gain) is the least-squares slope of ``d_hat`` on ``(cos, sin)`` of the pitch,
-the regressors filtered by the observer's own response, while standing
-(:meth:`PayloadEstimate._fit`); ``p_x = (d_hat - p_z sin) / cos``.
+Why ``p_z`` is observed on the CoM, not on the hold: a CoM above the hip makes
+``x`` move with the pitch, and with the tuned gain the upright is stable only
+while the estimate of ``p_z`` is within about -3.5 cm to +1 cm of the truth
+(linear analysis, docs/control.md section 7).  A least-squares fit of
+``d_hat`` on the pitch (the first version) rests on the torque model; on the
+simulated robot with several model errors at once it took the wrong sign
+(-0.036 m for +0.039 m, one traced Monte Carlo draw) and the robot fell while
+standing.  ``p_x = (d_hat - p_z sin) / cos``.
 
 The standing law is the LQR about that rest, ``tau = tau_h + clip(-K (x_true,
 x_dot_true, theta, theta_dot), +-(tau_max - |tau_h|))`` with ``tau_h = -m g
@@ -81,18 +87,26 @@ class PayloadConfig:
     bandwidth : float
         The hold observer's double pole is at ``-bandwidth`` [1/s], > 0.
     offset_bandwidth : float
-        The CoM offset observer's [1/s], > 0.
+        Bandwidth of the CoM filter's ``(w, b)`` pair [1/s], > 0: ``b``'s drift
+        density is ``r_c (offset_bandwidth / omega)^4``, ``r_c = momentum_noise^2 dt``
+        (a double integrator's Kalman poles are at ``omega (q / r_c)^(1/4)``).
+    momentum_noise : float
+        Standard deviation of the measured ``w`` per tick [m/s], > 0.
+    momentum_drift : float
+        Drift density of ``w``'s model, what ``omega^2 x_true`` leaves out
+        [m/s^(3/2)], > 0.
+    offset_prior : float
+        Standard deviation of the first ``b`` [m], > 0.
+    slope_prior : float
+        Standard deviation of the first ``p_z`` (mean 0) [m], > 0.
+    slope_drift : float
+        Drift density of ``p_z`` [m/s^(1/2)], > 0.
     offset_limit : float
         Bound of ``|b|``, ``|p_x|``, ``|p_z|`` [m], > 0.
     hold_limit : float
         Bound of ``|tau_h|`` as a fraction of the torque limit, in (0, 1].
     rewind : float
         On a push event, the estimate from this long before the event [s], > 0.
-    fit_time : float
-        Forgetting time of the fit of ``p_z`` [s], > 0.
-    fit_prior : float
-        Weight of the prior ``p_z = 0`` in the fit, as a mean square pitch
-        [rad^2], > 0.
     settle_time : float
         From the first sample, the time the estimate learns before it feeds
         the identification and freezes on a push [s], > 0.
@@ -112,12 +126,15 @@ class PayloadConfig:
 
     enabled: bool = False
     bandwidth: float = 8.0  # [1/s]
-    offset_bandwidth: float = 1.0  # [1/s]
+    offset_bandwidth: float = 5.6  # [1/s]
+    momentum_noise: float = 3e-3  # [m/s]
+    momentum_drift: float = 0.01  # [m/s^(3/2)]
+    offset_prior: float = 0.002  # [m]
+    slope_prior: float = 0.01  # [m]
+    slope_drift: float = 3.2e-3  # [m/s^(1/2)]
     offset_limit: float = 0.06  # [m]
     hold_limit: float = 0.5  # [-]
     rewind: float = 0.1  # [s]
-    fit_time: float = 2.0  # [s]
-    fit_prior: float = 1e-5  # [rad^2]
     settle_time: float = 1.0  # [s]
     release_time: float = 0.3  # [s]
     rest_start: bool = True
@@ -131,8 +148,9 @@ class PayloadConfig:
             if not isinstance(getattr(self, name), bool):
                 raise InvalidParameter(f'PayloadConfig.{name} must be a bool, '
                                        f'got {getattr(self, name)!r}')
-        for name in ('bandwidth', 'offset_bandwidth', 'offset_limit', 'hold_limit', 'rewind',
-                     'fit_time', 'fit_prior', 'settle_time', 'release_time',
+        for name in ('bandwidth', 'offset_bandwidth', 'momentum_noise', 'momentum_drift',
+                     'offset_prior', 'slope_prior', 'slope_drift', 'offset_limit',
+                     'hold_limit', 'rewind', 'settle_time', 'release_time',
                      'rate_gate', 'velocity_gate', 'pitch_gate'):
             value = getattr(self, name)
             if (isinstance(value, bool) or not isinstance(value, (int, float))
@@ -204,9 +222,9 @@ class PayloadEstimate:
         self._since = None  # stamp of the first sample [s]
         self._history = deque(maxlen=int(math.ceil(config.rewind / _HISTORY_STEP)) + 2)
         self._d = 0.0  # the observer's d(theta) of this tick [m]
-        # The (cos, sin) regressors through the observer's response, from 0 as d starts.
-        self._f1, self._f2 = [0.0, 0.0], [0.0, 0.0]
-        self._normal = [0.0] * 5  # of the fit of p_z: uu, uv, vv, ud, vd
+        # The CoM filter's covariance of (w, b, p_z) [(m/s)^2, m^2, m^2 and products].
+        self._cov = [[0.0, 0.0, 0.0], [0.0, config.offset_prior ** 2, 0.0],
+                     [0.0, 0.0, config.slope_prior ** 2]]
 
     @property
     def hold(self) -> float:
@@ -273,7 +291,7 @@ class PayloadEstimate:
             self.offset = _clip(-state.x, cfg.offset_limit)
             self._keep(state.stamp)
 
-    def observe(self, now: float, state, params, fit: bool = True) -> None:
+    def observe(self, now: float, state, params) -> None:
         """
         Update the estimate with this STANDING tick's state, before its command.
 
@@ -285,8 +303,6 @@ class PayloadEstimate:
             The estimate (``x``, ``x_dot``, ``theta``, ``theta_dot``).
         params : LipfmParams
             The model in use (``m``, ``z0``, ``omega``, ``J``, ``g``, ``tau_max``).
-        fit : bool
-            Also fit ``p_z`` (the Commander: standing, and settled).
 
         """
         cfg = self._config
@@ -316,16 +332,14 @@ class PayloadEstimate:
         if (self._v is None or dt is None or not 0.0 < dt <= _MAX_GAP
                 or abs(self._tau) >= params.tau_max):  # saturated: the torque is not known
             self._v = [w, state.theta_dot]
+            cov = self._cov  # w is measured again: its error is the noise, uncorrelated
+            cov[0][0], cov[0][1], cov[0][2] = cfg.momentum_noise ** 2, 0.0, 0.0
+            cov[1][0] = cov[2][0] = 0.0
             self._keep(now)
             return
         theta = state.theta
         c, s = math.cos(theta), math.sin(theta)
-        p = cfg.offset_bandwidth
-        error = w - self._v[0]
-        self._v[0] += dt * (params.omega ** 2 * (state.x + self.offset + self.p_x * (c - 1.0)
-                                                 + self.p_z * s) + 2.0 * p * error)
-        self.offset = _clip(self.offset + dt * p * p * error / params.omega ** 2,
-                            cfg.offset_limit)
+        self._filter(dt, w, state.x, c, s, params.omega)
         p = cfg.bandwidth
         if now - self._since < cfg.settle_time:  # nothing known yet: faster at first
             p *= 1.0 + (_START_GAIN - 1.0) * (1.0 - (now - self._since) / cfg.settle_time)
@@ -334,36 +348,43 @@ class PayloadEstimate:
                             + 2.0 * p * error)
         limit = min(cfg.offset_limit, cfg.hold_limit * params.tau_max / self._weight)
         self._d = _clip(self._d + dt * p * p * params.inertia * error / self._weight, limit)
-        self._fit(dt, p, c, s, fit and now - self._since >= cfg.settle_time, limit)
         self.p_x = _clip((self._d - self.p_z * s) / c, limit)
         self._keep(now)
 
-    def _fit(self, dt, p, c, s, update, limit):
+    def _filter(self, dt, w, x, c, s, omega):
         """
-        ``p_z``: the least-squares slope of ``d`` on ``(cos, sin)`` of the pitch.
+        One step of the CoM's Kalman filter of ``(w, b, p_z)``, measured ``w``.
 
-        The regressors pass through the observer's own response ``p^2 / (s +
-        p)^2`` (two first-order stages), so that they line up with ``d``; the
-        normal equations forget with ``fit_time``, and a prior ``p_z = 0`` of
-        weight ``fit_prior`` [rad^2] keeps a robot that has only stood upright
-        from telling ``p_z`` from noise.
+        ``w_dot = omega^2 (x + b + p_x (c - 1) + p_z s)`` (Euler over ``dt``; ``x``
+        and the pitch are the tick's inputs), ``b`` and ``p_z`` random walks.
+        Written out for three states (no numpy: a 3x3 step in pure Python is
+        several times cheaper than numpy's per-call overhead at 1 kHz).
         """
-        f1, f2 = self._f1, self._f2
-        k = dt * p
-        for i, r in enumerate((c, s)):
-            f1[i] += k * (r - f1[i])
-            f2[i] += k * (f1[i] - f2[i])
-        if not update:
-            return
-        keep = 1.0 - dt / self._config.fit_time
-        a = self._normal
-        u, v, d = f2[0], f2[1], self._d
-        for i, term in enumerate((u * u, u * v, v * v, u * d, v * d)):
-            a[i] = keep * a[i] + (1.0 - keep) * term
-        axx, axz, azz = a[0] + 1e-9, a[1], a[2] + self._config.fit_prior
-        det = axx * azz - axz * axz
-        if det > 0.0:
-            self.p_z = _clip((axx * a[4] - axz * a[3]) / det, limit)
+        cfg = self._config
+        cov = self._cov
+        om2 = omega * omega
+        g_b, g_z = dt * om2, dt * om2 * s  # d w(t + dt) / d (b, p_z)
+        self._v[0] += dt * om2 * (x + self.offset + self.p_x * (c - 1.0) + self.p_z * s)
+        r = cfg.momentum_noise ** 2
+        # The prediction F P F^T + Q, F = [[1, g_b, g_z], [0, 1, 0], [0, 0, 1]].
+        p01 = cov[0][1] + g_b * cov[1][1] + g_z * cov[1][2]
+        p02 = cov[0][2] + g_b * cov[1][2] + g_z * cov[2][2]
+        p00 = (cov[0][0] + g_b * (cov[0][1] + p01) + g_z * (cov[0][2] + p02)
+               + cfg.momentum_drift ** 2 * dt)
+        p11 = cov[1][1] + r * dt * dt * (cfg.offset_bandwidth / omega) ** 4
+        p12 = cov[1][2]
+        p22 = cov[2][2] + cfg.slope_drift ** 2 * dt
+        # The update with the measured w: gain k = P h / (h^T P h + r), h = (1, 0, 0).
+        inv = 1.0 / (p00 + r)
+        k0, k1, k2 = p00 * inv, p01 * inv, p02 * inv
+        error = w - self._v[0]
+        self._v[0] += k0 * error
+        self.offset = _clip(self.offset + k1 * error, cfg.offset_limit)
+        self.p_z = _clip(self.p_z + k2 * error, cfg.offset_limit)
+        q01, q02 = p01 - k1 * p00, p02 - k2 * p00
+        self._cov = [[p00 - k0 * p00, q01, q02],
+                     [q01, p11 - k1 * p01, p12 - k1 * p02],
+                     [q02, p12 - k1 * p02, p22 - k2 * p02]]
 
     def _keep(self, now):
         history = self._history

@@ -55,8 +55,8 @@ SHARED_SPECS: Tuple[ParamSpec, ...] = ROBOT_SPECS + LIPFM_SPECS + (
     ParamSpec('payload.bandwidth', PayloadConfig().bandwidth, 'Payload estimate: the '
               "hold torque observer's double pole -p", '1/s', 0.5, 100.0),
     ParamSpec('payload.offset_bandwidth', PayloadConfig().offset_bandwidth, 'Payload '
-              "estimate: the CoM offset observer's double pole (angular momentum about "
-              'the feet)', '1/s', 0.05, 20.0),
+              'estimate: the bandwidth of the CoM offset in the Kalman filter on the angular '
+              'momentum about the feet', '1/s', 0.05, 20.0),
     ParamSpec('margin_warn', 0.2, 'Capture margin 1 - |S0|/Phi below which a push is '
               'reported as WARN', '-', 0.0, 1.0),
     ParamSpec('imu.frame_id', DEFAULT_IMU_FRAME, 'frame_id of /imu/data; a sample in another '
