@@ -41,16 +41,15 @@ def est(t, x=0.0, x_dot=0.0, theta=0.0, theta_dot=0.0):
                           joint_stamp=t, imu_stamp=t)
 
 
-def stand(estimate, b0=0.0, p_x=0.0, p_z=0.0, seconds=4.0, theta0=0.0, plant=PARAMS):
+def stand(estimate, b0=0.0, p_x=0.0, p_z=0.0, seconds=4.0, theta0=0.0):
     """
     Integrate the LIPFM with a payload under the observer's LQR; return the (t, theta, x) log.
 
     The plant (semi-implicit Euler at 1 kHz, its own equations): ``m z0 x_ddot =
     m g x_true - (tau - hold)``, ``J theta_ddot = tau - hold``, ``hold = -m g
-    d(theta)``, with ``plant``'s mass, height and inertia (the observer and the
-    LQR use ``PARAMS``); the robot starts at rest with its true CoM over the feet.
+    d(theta)``; the robot starts at rest with its true CoM over the feet.
     """
-    m, z0, inertia, g = plant.mass, plant.com_height, plant.inertia, plant.gravity
+    m, z0, inertia, g = PARAMS.mass, PARAMS.com_height, PARAMS.inertia, PARAMS.gravity
     x_true = x_dot = theta_dot = 0.0
     theta = theta0
     log = []
