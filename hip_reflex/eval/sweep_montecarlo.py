@@ -208,7 +208,9 @@ def targets(table, baselines=('lqr_fixed', 'lqr')):
     fractions = sorted({r['fraction'] for r in table})
     present = {r['controller'] for r in table}
     out = []
-    for reflex in [c for c in LABELS if c.startswith('closed_loop') and c in present]:
+    reflexes = [c for c in LABELS  # closed_loop, and the variants that change only a setting
+                if VARIANTS.get(c, (c,))[0] == 'closed_loop' and c in present]
+    for reflex in reflexes:
         out.extend(_reflex_targets(rows, fractions, reflex, baselines))
     return out
 
