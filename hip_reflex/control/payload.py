@@ -332,9 +332,7 @@ class PayloadEstimate:
         if (self._v is None or dt is None or not 0.0 < dt <= _MAX_GAP
                 or abs(self._tau) >= params.tau_max):  # saturated: the torque is not known
             self._v = [w, state.theta_dot]
-            cov = self._cov  # w is measured again: its error is the noise, uncorrelated
-            cov[0][0], cov[0][1], cov[0][2] = cfg.momentum_noise ** 2, 0.0, 0.0
-            cov[1][0] = cov[2][0] = 0.0
+            self._remeasured()
             self._keep(now)
             return
         theta = state.theta
@@ -350,6 +348,12 @@ class PayloadEstimate:
         self._d = _clip(self._d + dt * p * p * params.inertia * error / self._weight, limit)
         self.p_x = _clip((self._d - self.p_z * s) / c, limit)
         self._keep(now)
+
+    def _remeasured(self):
+        """Restart the CoM filter's ``w`` from its measurement (its error: the noise)."""
+        cov = self._cov
+        cov[0][0], cov[0][1], cov[0][2] = self._config.momentum_noise ** 2, 0.0, 0.0
+        cov[1][0] = cov[2][0] = 0.0
 
     def _filter(self, dt, w, x, c, s, omega):
         """
