@@ -39,6 +39,7 @@
       enabled: false
       bandwidth: 8.0          # [1/s] the hold torque observer's double pole
       offset_bandwidth: 5.6   # [1/s] the CoM filter's offset bandwidth (angular momentum)
+      inertia_ratio_error: 0.6  # [-] relative uncertainty of the model's J / (m z0)
     margin_warn: 0.2          # [-] WARN when 1 - |S0|/Phi is below this
     # The IMU: its frame (samples in another frame are rejected; '' = not checked)
     # and its mounting on the trunk, roll/pitch/yaw of the IMU frame in the trunk

@@ -41,15 +41,17 @@ def est(t, x=0.0, x_dot=0.0, theta=0.0, theta_dot=0.0):
                           joint_stamp=t, imu_stamp=t)
 
 
-def stand(estimate, b0=0.0, p_x=0.0, p_z=0.0, seconds=4.0, theta0=0.0):
+def stand(estimate, b0=0.0, p_x=0.0, p_z=0.0, seconds=4.0, theta0=0.0, inertia_scale=1.0):
     """
     Integrate the LIPFM with a payload under the observer's LQR; return the (t, theta, x) log.
 
     The plant (semi-implicit Euler at 1 kHz, its own equations): ``m z0 x_ddot =
     m g x_true - (tau - hold)``, ``J theta_ddot = tau - hold``, ``hold = -m g
-    d(theta)``; the robot starts at rest with its true CoM over the feet.
+    d(theta)``; the robot starts at rest with its true CoM over the feet.  Its
+    ``J`` is ``inertia_scale`` times the model's (the observer keeps the model).
     """
-    m, z0, inertia, g = PARAMS.mass, PARAMS.com_height, PARAMS.inertia, PARAMS.gravity
+    m, z0, g = PARAMS.mass, PARAMS.com_height, PARAMS.gravity
+    inertia = PARAMS.inertia * inertia_scale
     x_true = x_dot = theta_dot = 0.0
     theta = theta0
     log = []
@@ -76,6 +78,8 @@ def stand(estimate, b0=0.0, p_x=0.0, p_z=0.0, seconds=4.0, theta0=0.0):
 @pytest.mark.parametrize('field, value', [('bandwidth', 0.0), ('offset_bandwidth', -1.0),
                                           ('offset_limit', math.nan), ('hold_limit', 1.5),
                                           ('slope_prior', 0.0), ('enabled', 1),
+                                          ('inertia_ratio_error', -0.1),
+                                          ('inertia_ratio_error', math.inf),
                                           ('rest_start', 'yes'), ('rate_gate', True)])
 def test_config_refuses_bad_values_naming_them(field, value):
     with pytest.raises(InvalidParameter, match=field):
@@ -99,6 +103,25 @@ def test_the_robot_stands_upright_over_its_feet_and_the_observer_finds_the_paylo
     assert estimate.offset == pytest.approx(b0 + p_x, abs=2e-4)
     if p_z:
         assert estimate.p_z == pytest.approx(p_z, rel=0.25)  # the trunk wobbled: p_z is told
+
+
+def test_a_trunk_lighter_in_inertia_than_the_model_stands_when_the_filter_allows_for_it():
+    """
+    ``J`` 40 % below the model: ``w`` takes ``0.4 J theta_dot / (m z0)`` while the trunk turns.
+
+    With the default ``inertia_ratio_error`` the filter trusts ``w`` less then:
+    the robot stays up and finds the offset.  Taken as exact (0) the offset
+    follows the leak and the robot falls (this plant has no ground: the pitch
+    runs away).
+    """
+    for p_x in (0.0275, -0.0275):
+        estimate = PayloadEstimate(ON)
+        log = stand(estimate, p_x=p_x, seconds=7.0, theta0=0.02, inertia_scale=0.6)
+        assert np.max(np.abs(log[log[:, 0] >= 3.0, 1])) < 0.1
+        assert estimate.offset == pytest.approx(p_x, abs=1e-3)
+        exact = PayloadEstimate(PayloadConfig(enabled=True, inertia_ratio_error=0.0))
+        log = stand(exact, p_x=p_x, seconds=3.0, theta0=0.02, inertia_scale=0.6)
+        assert np.max(np.abs(log[:, 1])) > 1.0
 
 
 def test_without_the_observer_the_same_payloads_lean_or_fall():
@@ -255,14 +278,14 @@ def test_the_parameters_reach_the_generator_and_the_standalone_lqr_node():
     from hip_reflex.nodes.lqr_node import lqr_config_from, LQR_SPECS
     for enabled in (False, True):
         values = {spec.name: spec.default for spec in GENERATOR_SPECS}
-        values.update({'payload.enabled': enabled, 'payload.bandwidth': 5.0,
-                       'payload.offset_bandwidth': 2.0})
+        changed = {'payload.enabled': enabled, 'payload.bandwidth': 5.0,
+                   'payload.offset_bandwidth': 2.0, 'payload.inertia_ratio_error': 0.2}
+        values.update(changed)
         commander = generator_config_from(values).commander
         assert commander.payload == PayloadConfig(enabled=enabled, bandwidth=5.0,
-                                                  offset_bandwidth=2.0)
+                                                  offset_bandwidth=2.0, inertia_ratio_error=0.2)
         values = {spec.name: spec.default for spec in LQR_SPECS}
-        values.update({'payload.enabled': enabled, 'payload.bandwidth': 5.0,
-                       'payload.offset_bandwidth': 2.0})
+        values.update(changed)
         assert lqr_config_from(values).shared.payload == commander.payload
 
 

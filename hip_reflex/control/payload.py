@@ -26,7 +26,11 @@ the CoM offset at the upright).  Two observers:
   x_dot + J theta_dot / (m z0)``, whose rate ``omega^2 x_true = omega^2 (x + b
   + p_x (cos - 1) + p_z sin)`` holds no torque: a Kalman filter of ``(w, b,
   p_z)`` (:meth:`PayloadEstimate._filter`), ``b`` and ``p_z`` random walks.
-  ``p_z`` is told from ``b`` by the pitch it comes with.
+  ``p_z`` is told from ``b`` by the pitch it comes with.  ``w`` is measured
+  with the model's ``J / (m z0)``: a model off by a fraction ``e`` of it
+  puts ``e J theta_dot / (m z0)`` into ``w`` while the trunk turns, so that
+  is added to the measurement's standard deviation
+  (``inertia_ratio_error``, ``e``).
 
 The hold's observer is ``_START_GAIN`` times faster at the first sample, down
 to 1 over ``settle_time``, as a Kalman gain falls from a wide prior (the
@@ -95,6 +99,11 @@ class PayloadConfig:
     momentum_drift : float
         Drift density of ``w``'s model, what ``omega^2 x_true`` leaves out
         [m/s^(3/2)], > 0.
+    inertia_ratio_error : float
+        Relative uncertainty ``e`` of the model's ``J / (m z0)`` [-], >= 0: the
+        measured ``w`` has the standard deviation ``sqrt(momentum_noise^2 +
+        (e J theta_dot / (m z0))^2)``, so the filter trusts it less while the
+        trunk turns.  0: the model is exact.
     offset_prior : float
         Standard deviation of the first ``b`` [m], > 0.
     slope_prior : float
@@ -129,6 +138,7 @@ class PayloadConfig:
     offset_bandwidth: float = 5.6  # [1/s]
     momentum_noise: float = 3e-3  # [m/s]
     momentum_drift: float = 0.01  # [m/s^(3/2)]
+    inertia_ratio_error: float = 0.6  # [-]
     offset_prior: float = 0.002  # [m]
     slope_prior: float = 0.01  # [m]
     slope_drift: float = 3.2e-3  # [m/s^(1/2)]
@@ -157,6 +167,11 @@ class PayloadConfig:
                     or not math.isfinite(value) or value <= 0.0):
                 raise InvalidParameter(f'PayloadConfig.{name} must be finite and > 0, '
                                        f'got {value!r}')
+        value = self.inertia_ratio_error
+        if (isinstance(value, bool) or not isinstance(value, (int, float))
+                or not math.isfinite(value) or value < 0.0):
+            raise InvalidParameter(f'PayloadConfig.inertia_ratio_error must be finite and >= 0, '
+                                   f'got {value!r}')
         if self.hold_limit > 1.0:
             raise InvalidParameter(f'PayloadConfig.hold_limit must be <= 1, '
                                    f'got {self.hold_limit!r}')
@@ -337,7 +352,8 @@ class PayloadEstimate:
             return
         theta = state.theta
         c, s = math.cos(theta), math.sin(theta)
-        self._filter(dt, w, state.x, c, s, params.omega)
+        spread = cfg.inertia_ratio_error * params.inertia * state.theta_dot / m_z0
+        self._filter(dt, w, state.x, c, s, params.omega, spread)
         p = cfg.bandwidth
         if now - self._since < cfg.settle_time:  # nothing known yet: faster at first
             p *= 1.0 + (_START_GAIN - 1.0) * (1.0 - (now - self._since) / cfg.settle_time)
@@ -355,12 +371,14 @@ class PayloadEstimate:
         cov[0][0], cov[0][1], cov[0][2] = self._config.momentum_noise ** 2, 0.0, 0.0
         cov[1][0] = cov[2][0] = 0.0
 
-    def _filter(self, dt, w, x, c, s, omega):
+    def _filter(self, dt, w, x, c, s, omega, spread):
         """
         One step of the CoM's Kalman filter of ``(w, b, p_z)``, measured ``w``.
 
         ``w_dot = omega^2 (x + b + p_x (c - 1) + p_z s)`` (Euler over ``dt``; ``x``
         and the pitch are the tick's inputs), ``b`` and ``p_z`` random walks.
+        The measurement's variance is ``momentum_noise^2 + spread^2`` (``spread``
+        [m/s]: what the model's ``J / (m z0)`` may put into ``w`` this tick).
         Written out for three states, by hand: this pure-Python step takes
         about 2 us, the same step with numpy's small-array calls about 23 us
         (``timeit``, 2026-12-17), and it runs at 1 kHz.
@@ -379,8 +397,8 @@ class PayloadEstimate:
         p11 = cov[1][1] + r * dt * dt * (cfg.offset_bandwidth / omega) ** 4
         p12 = cov[1][2]
         p22 = cov[2][2] + cfg.slope_drift ** 2 * dt
-        # The update with the measured w: gain k = P h / (h^T P h + r), h = (1, 0, 0).
-        inv = 1.0 / (p00 + r)
+        # The update with the measured w: gain k = P h / (h^T P h + r_w), h = (1, 0, 0).
+        inv = 1.0 / (p00 + r + spread * spread)
         k0, k1, k2 = p00 * inv, p01 * inv, p02 * inv
         error = w - self._v[0]
         self._v[0] += k0 * error

@@ -57,6 +57,10 @@ SHARED_SPECS: Tuple[ParamSpec, ...] = ROBOT_SPECS + LIPFM_SPECS + (
     ParamSpec('payload.offset_bandwidth', PayloadConfig().offset_bandwidth, 'Payload '
               'estimate: the bandwidth of the CoM offset in the Kalman filter on the angular '
               'momentum about the feet', '1/s', 0.05, 20.0),
+    ParamSpec('payload.inertia_ratio_error', PayloadConfig().inertia_ratio_error,
+              "Payload estimate: the relative uncertainty of the model's J / (m z0); the "
+              'angular momentum is trusted less by that much while the trunk turns (0: the '
+              'model is exact)', '-', 0.0, 5.0),
     ParamSpec('margin_warn', 0.2, 'Capture margin 1 - |S0|/Phi below which a push is '
               'reported as WARN', '-', 0.0, 1.0),
     ParamSpec('imu.frame_id', DEFAULT_IMU_FRAME, 'frame_id of /imu/data; a sample in another '
@@ -123,4 +127,6 @@ def shared_config_from(values: Mapping[str, Any]) -> SharedConfig:
                         payload=PayloadConfig(enabled=bool(values['payload.enabled']),
                                               bandwidth=float(values['payload.bandwidth']),
                                               offset_bandwidth=float(
-                                                  values['payload.offset_bandwidth'])))
+                                                  values['payload.offset_bandwidth']),
+                                              inertia_ratio_error=float(
+                                                  values['payload.inertia_ratio_error'])))
