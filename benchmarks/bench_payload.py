@@ -111,6 +111,8 @@ def main():
                         help="the observer's double pole -p [1/s]")
     parser.add_argument('--offset-bandwidth', type=float, default=None,
                         help="the CoM filter's offset bandwidth [1/s]")
+    parser.add_argument('--inertia-ratio-error', type=float, default=None,
+                        help="the CoM filter's relative uncertainty of J / (m z0) [-]")
     parser.add_argument('--no-rest-start', action='store_true')
     parser.add_argument('--recovery-seeds', type=int, default=0,
                         help='instead: recovery times [s] of the nominal robot in the '
@@ -126,6 +128,8 @@ def main():
             tuning['bandwidth'] = args.bandwidth
         if args.offset_bandwidth is not None:
             tuning['offset_bandwidth'] = args.offset_bandwidth
+        if args.inertia_ratio_error is not None:
+            tuning['inertia_ratio_error'] = args.inertia_ratio_error
         changes['payload'] = PayloadConfig(enabled=args.payload == 'on', **tuning)
     if args.recovery_seeds:
         recovery(args, changes)
