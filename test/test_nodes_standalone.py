@@ -16,6 +16,7 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
+import time
 
 from hip_reflex.eval.processes import stop_process
 import pytest
@@ -128,16 +129,35 @@ def test_refused_start_up_parameter_exits_with_the_reason(ros):
     assert 'tau_max' in out.stderr
 
 
+#: [s] A query not answered in this long is sent again (:func:`lifecycle_call`).
+RESEND = 2.0
+
+
 def lifecycle_call(h, node_name, service, request, timeout=10.0):
-    """Call ``/<node>/<service>`` as ``ros2 lifecycle get|set`` does; return the response."""
+    """
+    Call ``/<node>/<service>`` as ``ros2 lifecycle get|set`` does; return the response.
+
+    ``get_state`` is sent again every :data:`RESEND` seconds until it is
+    answered or ``timeout`` passes: a new client's first response can be lost
+    when the service answers before its response writer has matched the
+    client's reader (the rmw service discovery race, ros2/ros2#1253). Here
+    the first ``get_state`` after the node started went unanswered for 10 s
+    in 2 of 7 fresh-clone CI runs, with the service ready. A transition is
+    sent once: it is not idempotent.
+    """
     from lifecycle_msgs.srv import ChangeState, GetState
     kind = {'get_state': GetState, 'change_state': ChangeState}[service]
     client = h.node.create_client(kind, f'/{node_name}/{service}')
     try:
         assert h.spin_until(client.service_is_ready, timeout), f'no /{node_name}/{service}'
-        future = client.call_async(request)
-        assert h.spin_until(future.done, timeout), f'/{node_name}/{service} did not answer'
-        return future.result()
+        deadline = time.monotonic() + timeout
+        wait = RESEND if service == 'get_state' else timeout
+        while True:
+            future = client.call_async(request)
+            left = deadline - time.monotonic()
+            if h.spin_until(future.done, min(wait, max(left, 0.0))):
+                return future.result()
+            assert wait < timeout and left > wait, f'/{node_name}/{service} did not answer'
     finally:
         h.node.destroy_client(client)
 
