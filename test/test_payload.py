@@ -7,8 +7,11 @@ Against an independent plant: the LIPFM with a trunk whose CoM is off the hip
 observer's correction.  The observer finds the offset, the hold and ``p_z``,
 and the robot stands upright; it starts from a robot at rest, is bounded,
 restarts after a gap or a torque it did not command, and goes back to its
-pre-push estimate on a push.  The Commander and the detector detect on the
-corrected CoM, and the primitive commands on top of the hold.  On the
+pre-push estimate on a push.  With the plant's trunk inertia 40 % below the
+model the angular momentum it measures is off while the trunk turns: it
+still finds the offset when it allows for that (``inertia_ratio_error``).
+The Commander and the detector detect on the corrected CoM, and the
+primitive commands on top of the hold.  On the
 simulated robot (no ROS) a fore/aft payload leans the plain LQR by about
 0.75 rad and the observer holds it upright, before and after a push.
 """
