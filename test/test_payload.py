@@ -243,6 +243,37 @@ def test_tuned_pitch_integral_poles_are_the_documented_ones():
     assert (integral_eigenvalues(IDENTIFIED, gain, 0.06 * gain[0]).real > 0.0).any()
 
 
+def payload_loop_eigenvalues(delta):
+    """
+    Eigenvalues [1/s] of the standing loop at the upright, ``p_z`` estimated off by ``delta``.
+
+    The plant of :func:`stand` about a CoM ``p_z`` above the hip (``p_x = 0``,
+    the offset known), states ``(x_true, x_dot_true, theta, theta_dot)``; the
+    law corrects the estimator's ``x = x_true - p_z theta`` and its rate with
+    the estimate ``p_z + delta`` and adds its hold, ``-m g (p_z + delta)
+    theta``.  So ``J theta_ddot = -m g delta theta - K (x_true + delta theta,
+    x_dot_true + delta theta_dot, theta, theta_dot)`` and ``m z0 x_ddot_true =
+    m g x_true - J theta_ddot``: ``p_z`` itself drops out.
+    """
+    m, z0, g, inertia = PARAMS.mass, PARAMS.com_height, PARAMS.gravity, PARAMS.inertia
+    k_x, k_v, k_t, k_r = GAIN
+    pitch = np.array([-k_x, -k_v, -m * g * delta - k_x * delta - k_t, -k_v * delta - k_r])
+    pitch /= inertia
+    com = np.array([g / z0, 0.0, 0.0, 0.0]) - inertia * pitch / (m * z0)
+    return np.linalg.eigvals(np.array([[0.0, 1.0, 0.0, 0.0], com, [0.0, 0.0, 0.0, 1.0], pitch]))
+
+
+def test_the_tuned_loop_stands_with_p_z_estimated_2_cm_under_to_4_5_cm_over_the_truth():
+    """The tolerance the payload module and docs/control.md give (about -2.4 to +4.6 cm)."""
+    for delta in (-0.02, 0.0, 0.02, 0.045):
+        assert payload_loop_eigenvalues(delta).real.max() < 0.0, delta
+    under = payload_loop_eigenvalues(-0.03)  # a real pole: the trunk falls away
+    assert max(e.real for e in under if abs(e.imag) < 1e-9) > 0.0
+    over = payload_loop_eigenvalues(0.055)  # a pair: it oscillates at about 8 rad/s
+    worst = max(over, key=lambda e: e.real)
+    assert worst.real > 0.0 and abs(worst.imag) == pytest.approx(8.4, abs=0.5)
+
+
 def test_the_saturated_law_gives_the_feedback_what_the_hold_leaves_both_ways():
     for bias in (0.0, -6.0, 6.0):
         up = saturated_law(GAIN, 1.0, 0.0, 0.0, 0.0, 20.0, bias)  # a huge error each way

@@ -38,8 +38,8 @@ offset starts from the rest instead).
 
 Why ``p_z`` is observed on the CoM, not on the hold: a CoM above the hip makes
 ``x`` move with the pitch, and with the tuned gain the upright is stable only
-while the estimate of ``p_z`` is within about -3.5 cm to +1 cm of the truth
-(linear analysis, docs/control.md section 7).  A least-squares fit of
+while the estimate of ``p_z`` is within about 2.4 cm under to 4.7 cm over the
+truth (the loop linearised at the upright, docs/control.md section 7).  A least-squares fit of
 ``d_hat`` on the pitch (the first version) rests on the torque model; on the
 simulated robot with several model errors at once it took the wrong sign
 (-0.036 m for +0.039 m, one traced Monte Carlo draw) and the robot fell while
