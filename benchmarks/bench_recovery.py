@@ -38,13 +38,15 @@ import argparse
 import json
 import math
 
-from hip_reflex.control.control_defaults import IDENTIFIED, TORQUE_HEADROOM
+from hip_reflex.control.control_defaults import IDENTIFIED, THETA_MAX, TORQUE_HEADROOM
 from hip_reflex.control.followers import FOLLOWERS
 from hip_reflex.eval.evaluation import controller_config, PAPER_SCENARIOS, Push, run_episode
+from hip_reflex.eval.recovery import RECOVERY
 from hip_reflex.eval.sweep_engine import sweep_client
 from hip_reflex.eval.sweep_margin import model_limit
 from hip_reflex.eval.torque_quality import planned_switches, torque_quality
 from hip_reflex.model.lipfm import LipfmParams, LipfmState
+from hip_reflex.planning.time_optimal import least_recovery_time
 from machine import cpu_model
 import numpy as np
 
@@ -101,11 +103,14 @@ def _summary(runs, seeds):
 
 def model_times(state):
     """
-    Return the model's ``T`` of the reflex's first primitive and the LQR's predicted time [s].
+    Return the model's ``T``, the LQR's predicted time and the least time [s] of a push.
 
     The closed-loop follower's own plan from ``state`` (budget ``kappa tau_max``
-    within the pitch and friction limits, the deployed gain) and the hand-over
-    rule's prediction for the LQR (:attr:`lqr_time`, inf if not before ``T``).
+    within the pitch and friction limits, the deployed gain); the hand-over
+    rule's prediction for the LQR (:attr:`lqr_time`, inf if not before ``T``);
+    and the least time into the recovery box that any torque up to
+    ``tau_max`` achieves within the pitch limit
+    (:func:`hip_reflex.planning.time_optimal.least_recovery_time`).
     """
     config = controller_config('closed_loop')
     plan = LipfmParams(IDENTIFIED.mass, IDENTIFIED.com_height, IDENTIFIED.inertia,
@@ -116,7 +121,8 @@ def model_times(state):
     from hip_reflex.control.lqr_settling import lqr_settling_time
     lqr = lqr_settling_time(state, IDENTIFIED, config.lqr_gain,
                             (cfg.handover_s, cfg.handover_theta, cfg.handover_theta_dot))
-    return primitive.T, lqr
+    least = least_recovery_time(state, IDENTIFIED, RECOVERY, theta_max=THETA_MAX)
+    return primitive.T, lqr, least
 
 
 def main():
@@ -173,25 +179,29 @@ def main():
     sweep = []
     if pushes:
         print(f'\n{"push":4s} {"frac":>4s} {"x_dot0":>6s} {"th_dot0":>7s} {"T [s]":>6s} '
-              f'{"LQRmod":>6s} {"reflex":>6s} {"LQR":>6s} {"/LQR":>5s} {"/T":>5s} '
+              f'{"LQRmod":>6s} {"least":>6s} {"reflex":>6s} {"LQR":>6s} {"/LQR":>5s} {"/T":>5s} '
+              f'{"/least":>6s} '
               f'{"steps":>5s} {"sw":>3s} {"unpl":>4s} {"TV":>6s} {"TV LQR":>6s} {"rec":>5s}')
     for (name, fraction), push in pushes.items():
         reflex = _summary(done[('sweep', 'closed_loop', name, fraction)], seeds)
         lqr = _summary(done[('sweep', 'lqr', name, fraction)], seeds)
-        t_model, lqr_model = model_times((0.0, push[0], 0.0, push[1]))
+        t_model, lqr_model, least = model_times((0.0, push[0], 0.0, push[1]))
         row = {'push': name, 'fraction': fraction, 'x_dot0': push[0], 'theta_dot0': push[1],
-               'T_model': t_model, 'lqr_model': lqr_model, 'reflex': reflex['median'],
+               'T_model': t_model, 'lqr_model': lqr_model, 'least': least,
+               'reflex': reflex['median'],
                'reflex_worst': reflex['worst'], 'lqr': lqr['median'],
                'reflex/lqr': reflex['median'] / lqr['median'],
-               'reflex/T': reflex['median'] / t_model, 'steps': reflex['steps'],
+               'reflex/T': reflex['median'] / t_model,
+               'reflex/least': reflex['median'] / least, 'steps': reflex['steps'],
                'steps_max': reflex['steps_max'], 'switches': reflex['switches'],
                'excess_max': reflex['excess_max'], 'unplanned_max': reflex['unplanned_max'],
                'tv_reflex': reflex['tv'], 'tv_lqr': lqr['tv'], 'lqr_steps': lqr['steps'],
                'recovered': f'{reflex["recovered"]}/{lqr["recovered"]} of {len(seeds)}'}
         sweep.append(row)
         print(f'{name:4s} {fraction:4.2f} {push[0]:6.3f} {push[1]:7.3f} {t_model:6.3f} '
-              f'{lqr_model:6.3f} {row["reflex"]:6.3f} {row["lqr"]:6.3f} '
-              f'{row["reflex/lqr"]:5.2f} {row["reflex/T"]:5.2f} {row["steps"]:5d} '
+              f'{lqr_model:6.3f} {least:6.3f} {row["reflex"]:6.3f} {row["lqr"]:6.3f} '
+              f'{row["reflex/lqr"]:5.2f} {row["reflex/T"]:5.2f} {row["reflex/least"]:6.2f} '
+              f'{row["steps"]:5d} '
               f'{row["switches"]:3d} {row["unplanned_max"]:4d} {row["tv_reflex"]:6.0f} '
               f'{row["tv_lqr"]:6.0f} {row["recovered"]:>5s}')
     if args.json:
@@ -202,7 +212,9 @@ def main():
                'stand_s': args.stand, 'results': rows, 'sweep': sweep,
                'notes': "Medians over the seeds. T: the model duration of the reflex's first "
                         'primitive from the push state (kappa tau_max); LQR model: the '
-                        "saturated LQR's time into the hand-over box in the model. steps: "
+                        "saturated LQR's time into the hand-over box in the model. least: "
+                        'the least time into the recovery box with any torque up to tau_max '
+                        'within the pitch limit, in the model (a linear programme). steps: '
                         'torque steps > 5 N m per 1 ms tick from the push to the recovery '
                         '(a run of one sign is one step); sw: planned switches of the '
                         'primitives followed; excess_max: worst steps - switches (target <= '
