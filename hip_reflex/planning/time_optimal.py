@@ -77,14 +77,12 @@ def _feasible(free, gain, n, hold_steps, omega, box, theta_max, tau_max):
     rows, bounds = [], []
 
     def bounded(coefficients, limit, first):
-        """Rows ``|coefficients . s[k]| <= limit`` for steps ``first .. m``."""
+        """Rows ``-limit <= coefficients . s[k] <= limit`` for steps ``first .. m``."""
         c = np.asarray(coefficients)
-        lhs = np.einsum('j,kjt->kt', c, g[first - 1:])
-        rhs = limit - f[first - 1:] @ c
-        lhs_neg = -lhs
-        rhs_neg = limit + f[first - 1:] @ c
-        rows.extend((lhs, lhs_neg))
-        bounds.extend((rhs, rhs_neg))
+        forced = np.einsum('j,kjt->kt', c, g[first - 1:])
+        unforced = f[first - 1:] @ c
+        rows.extend((forced, -forced))
+        bounds.extend((limit - unforced, limit + unforced))
 
     s_row = (omega, 1.0, 0.0, 0.0)
     theta_row = (0.0, 0.0, 1.0, 0.0)
