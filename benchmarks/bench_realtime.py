@@ -12,6 +12,10 @@ median and p90 recovery time, and, over the session, the reflex's missed
 periods and late ticks, the model-gate closes of the online identification
 and the simulator's runaways; the median CPU share of ``reflex_node`` and
 ``sim_bridge`` from each push to the end of its record (during the pushes).
+Each of ``--controllers`` (``primitive_generator.controller``) has its own
+launches; with ``lqr`` among them, the ``ratios`` table gives each other
+controller's median recovery time over the tuned LQR's, case by case and
+mode by mode, both through the graph in the same run.
 
 Cases: the paper's STB and UTB pushes and the trunk push of 1 rad/s as
 impulses, the STB and trunk pushes as wrenches, and pushes of the STB, ATB
@@ -24,7 +28,7 @@ same method).
 Usage::
 
     python benchmarks/bench_realtime.py [--trials 20] [--modes realtime,lockstep]
-        [--cases STB,UTB,...] [--json out.json]
+        [--cases STB,UTB,...] [--controllers closed_loop,lqr] [--json out.json]
 """
 
 import argparse
@@ -92,14 +96,14 @@ def _median_cpu(results, process):
     return round(statistics.median(shares), 1) if shares else None
 
 
-def run_case(name, push, mode, trials):
+def run_case(name, push, mode, trials, controller='closed_loop'):
     """Run one session of ``trials`` pushes; return its table row."""
     from hip_reflex.eval.live_trial import run_session
     started = time.monotonic()
-    results = run_session([push] * trials, mode=mode, after=3.5)
+    results = run_session([push] * trials, mode=mode, controller=controller, after=3.5)
     shared = results[0]
     times = sorted(r.recovery_time for r in results if r.recovered)
-    row = {'case': name, 'mode': mode, 'push': push.label(),
+    row = {'case': name, 'mode': mode, 'controller': controller, 'push': push.label(),
            'recovered': f'{sum(r.recovered for r in results)}/{trials}',
            'falls': sum(r.fell for r in results),
            'median_recovery_s': round(statistics.median(times), 3) if times else None,
@@ -120,6 +124,22 @@ def run_case(name, push, mode, trials):
     return row
 
 
+def ratios(rows):
+    """Return, per case and mode, each controller's median recovery time over the LQR's."""
+    lqr = {(r['case'], r['mode']): r['median_recovery_s'] for r in rows
+           if r['controller'] == 'lqr'}
+    out = []
+    for r in rows:
+        base = lqr.get((r['case'], r['mode']))
+        if r['controller'] == 'lqr' or base is None:
+            continue
+        mine = r['median_recovery_s']
+        out.append({'case': r['case'], 'mode': r['mode'], 'controller': r['controller'],
+                    'median_s': mine, 'lqr_median_s': base,
+                    'ratio_lqr': round(mine / base, 3) if mine and base else None})
+    return out
+
+
 def main(argv=None) -> int:
     """Parse the arguments, run, print (and write JSON)."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
@@ -128,10 +148,16 @@ def main(argv=None) -> int:
     parser.add_argument('--cases', default='', help='comma-separated names (default: all)')
     parser.add_argument('--fraction', type=float, default=0.8,
                         help='of the capture limit, for the limit cases')
+    parser.add_argument('--controllers', default='closed_loop,lqr',
+                        help='primitive_generator.controller values, one launch each')
     parser.add_argument('--json', type=Path)
     args = parser.parse_args(argv)
     if args.trials < 1 or not 0.0 < args.fraction <= 1.0:
         parser.error('--trials must be >= 1 and --fraction in (0, 1]')
+    from hip_reflex.control.closed_loop_config import CONTROLLERS
+    controllers = [c for c in args.controllers.split(',') if c]
+    if not controllers or any(c not in CONTROLLERS for c in controllers):
+        parser.error(f'--controllers must name some of {CONTROLLERS}, got {args.controllers!r}')
     modes = [m for m in args.modes.split(',') if m]
     table = cases(args.fraction)
     chosen = [c for c in args.cases.split(',') if c] or list(table)
@@ -141,14 +167,16 @@ def main(argv=None) -> int:
     rows = []
     for mode in modes:
         for name in chosen:
-            row = run_case(name, table[name], mode, args.trials)
-            rows.append(row)
-            print(' | '.join(f'{k} {v}' for k, v in row.items()), flush=True)
+            for controller in controllers:
+                row = run_case(name, table[name], mode, args.trials, controller)
+                rows.append(row)
+                print(' | '.join(f'{k} {v}' for k, v in row.items()), flush=True)
     result = {'title': "Pushes recovered in the user's protocol (standing 3 s, pushed "
                        'while running; real time and lockstep)',
               'command': 'python benchmarks/bench_realtime.py ' + ' '.join(sys.argv[1:]),
               'cpu': cpu_model(), 'cores': os.cpu_count(), 'trials': args.trials,
               'load_average_1min': round(os.getloadavg()[0], 2), 'table': rows,
+              'ratios': ratios(rows),
               'notes': 'One launch per case and mode; recovery from the ground truth '
                        '(|S| < 0.01 m/s, |theta| < 0.01 rad, |theta_dot| < 0.05 rad/s for '
                        '0.5 s); after a fall the observer resets the simulator.'}
