@@ -39,11 +39,11 @@ offset starts from the rest instead).
 Why ``p_z`` is observed on the CoM, not on the hold: a CoM above the hip makes
 ``x`` move with the pitch, and with the tuned gain the upright is stable only
 while the estimate of ``p_z`` is within about 2.4 cm under to 4.7 cm over the
-truth (the loop linearised at the upright, docs/control.md section 7).  A least-squares fit of
-``d_hat`` on the pitch (the first version) rests on the torque model; on the
-simulated robot with several model errors at once it took the wrong sign
-(-0.036 m for +0.039 m, one traced Monte Carlo draw) and the robot fell while
-standing.  ``p_x = (d_hat - p_z sin) / cos``.
+truth (the loop linearised at the upright, docs/control.md section 7).  A
+least-squares fit of ``d_hat`` on the pitch (the first version) rests on the
+torque model; on the simulated robot with several model errors at once it
+took the wrong sign (-0.036 m for +0.039 m, one traced Monte Carlo draw) and
+the robot fell while standing.  ``p_x = (d_hat - p_z sin) / cos``.
 
 The standing law is the LQR about that rest, ``tau = tau_h + clip(-K (x_true,
 x_dot_true, theta, theta_dot), +-(tau_max - |tau_h|))`` with ``tau_h = -m g

@@ -21,7 +21,8 @@ enough when torques ``|tau[k]| <= tau_max`` exist with
 
 Inside the box is not yet recovered: removing an offset ``S`` turns the
 trunk (the torque that moves the CoM spins it), so from ``S = 8 mm/s`` at
-rest the box is left for 0.1 s whatever the torque (``step`` 0.01 s).
+rest the box is left for 0.1 s whatever the torque (``step`` 0.01 s, ``hold``
+1.5 s; 0.11 s with the default 1 s).
 
 This is a feasibility linear programme in the ``tau[k]``
 (:func:`scipy.optimize.linprog`, HiGHS).  Feasibility is monotone in ``N``
