@@ -18,39 +18,12 @@ import math
 
 from hip_reflex import _checks
 from hip_reflex.errors import InvalidParameter
-from hip_reflex.model.lipfm import as_state, LipfmParams
+from hip_reflex.model.lipfm import as_state, discretise, lipfm_matrices
 import numpy as np
 from scipy.linalg import solve_continuous_are, solve_discrete_are
-from scipy.signal import cont2discrete
 
 __all__ = ['closed_loop_eigenvalues', 'design_lqr', 'integral_eigenvalues', 'lipfm_matrices',
            'lqr_torque']
-
-
-def lipfm_matrices(params):
-    """
-    Return ``(A, B)`` of Eq. (39): shapes (4, 4) and (4, 1).
-
-    Parameters
-    ----------
-    params : LipfmParams
-        Model parameters.
-
-    Returns
-    -------
-    tuple of numpy.ndarray
-        ``A`` and ``B``.
-
-    """
-    if not isinstance(params, LipfmParams):
-        raise InvalidParameter(f'params must be a LipfmParams, got {params!r}')
-    a_mat = np.zeros((4, 4))
-    a_mat[0, 1] = 1.0
-    a_mat[1, 0] = params.gravity / params.com_height  # omega^2
-    a_mat[2, 3] = 1.0
-    b_mat = np.array([[0.0], [-1.0 / (params.mass * params.com_height)], [0.0],
-                      [1.0 / params.inertia]])
-    return a_mat, b_mat
 
 
 def _weights(q, r):
@@ -125,8 +98,7 @@ def design_lqr(params, q, r, dt=None):
             gain = np.linalg.solve(r_mat, b_mat.T @ p_mat)
         else:
             dt = _checks.real('dt', dt, InvalidParameter, positive=True)
-            ad, bd, _, _, _ = cont2discrete((a_mat, b_mat, np.eye(4), np.zeros((4, 1))), dt,
-                                            method='zoh')
+            ad, bd = discretise(a_mat, b_mat, dt)
             p_mat = solve_discrete_are(ad, bd, q_mat, r_mat)
             gain = np.linalg.solve(r_mat + bd.T @ p_mat @ bd, bd.T @ p_mat @ ad)
     except (np.linalg.LinAlgError, ValueError) as err:
@@ -173,8 +145,7 @@ def closed_loop_eigenvalues(params, gain, dt=None):
     k = _gain_row(gain)
     if dt is not None:
         dt = _checks.real('dt', dt, InvalidParameter, positive=True)
-        a_mat, b_mat, _, _, _ = cont2discrete((a_mat, b_mat, np.eye(4), np.zeros((4, 1))), dt,
-                                              method='zoh')
+        a_mat, b_mat = discretise(a_mat, b_mat, dt)
     return np.linalg.eigvals(a_mat - b_mat @ k)
 
 

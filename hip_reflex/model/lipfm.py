@@ -12,6 +12,8 @@ Stable offset (paper Eq. 6) ``S = omega * x + x_dot`` obeys
 Under a constant torque both have exact exponential solutions, which
 :func:`advance_constant_torque` uses (S is propagated directly, without the
 cancellation of ``omega x + x_dot`` computed from cosh/sinh terms).
+:func:`lipfm_matrices` gives the same model as ``s_dot = A s + B tau`` and
+:func:`discretise` its zero-order hold, for the LQR and the linear programmes.
 
 """
 
@@ -22,9 +24,10 @@ from typing import Sequence, Union
 from hip_reflex import _checks
 from hip_reflex.errors import InvalidParameter, InvalidState
 import numpy as np
+from scipy.signal import cont2discrete
 
-__all__ = ['LipfmParams', 'LipfmState', 'advance_constant_torque', 'as_state',
-           'propagate', 'stable_offset']
+__all__ = ['LipfmParams', 'LipfmState', 'advance_constant_torque', 'as_state', 'discretise',
+           'lipfm_matrices', 'propagate', 'stable_offset']
 
 #: ``omega * dt`` above which ``exp`` would overflow a float.
 _MAX_EXPONENT = 700.0
@@ -351,3 +354,41 @@ def _propagate_array(state, params, segments, times):
     if not np.isfinite(out).all():
         raise InvalidParameter('t is too long: the state grows beyond float range')
     return out
+
+
+def lipfm_matrices(params):
+    """
+    Return ``(A, B)`` of Eq. (39): shapes (4, 4) and (4, 1).
+
+    Parameters
+    ----------
+    params : LipfmParams
+        Model parameters.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``A`` and ``B``.
+
+    """
+    if not isinstance(params, LipfmParams):
+        raise InvalidParameter(f'params must be a LipfmParams, got {params!r}')
+    a_mat = np.zeros((4, 4))
+    a_mat[0, 1] = 1.0
+    a_mat[1, 0] = params.gravity / params.com_height  # omega^2
+    a_mat[2, 3] = 1.0
+    b_mat = np.array([[0.0], [-1.0 / (params.mass * params.com_height)], [0.0],
+                      [1.0 / params.inertia]])
+    return a_mat, b_mat
+
+
+def discretise(a_mat, b_mat, dt):
+    """
+    Return the zero-order hold ``(Ad, Bd)`` of ``s_dot = A s + B tau`` over ``dt`` [s].
+
+    ``Ad = e^{A dt}``, ``Bd = int_0^dt e^{A t} dt B`` (``scipy.signal.cont2discrete``):
+    the torque held constant over each ``dt``, as a controller holds its command.
+    """
+    ad, bd, _, _, _ = cont2discrete((a_mat, b_mat, np.eye(4), np.zeros((4, 1))), dt,
+                                    method='zoh')
+    return ad, bd

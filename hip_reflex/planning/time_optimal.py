@@ -8,9 +8,8 @@ asks less, a box about rest held for good, and any torque up to ``tau_max``
 may be used.  The least time into that box is a linear programme.
 
 With the torque held over each ``step`` (zero-order hold), the LIPFM (paper
-Eqs. 3-4) is the linear recursion ``s[k+1] = A s[k] + B tau[k]``, ``A`` and
-``B`` from its exact solution under constant torque
-(:func:`hip_reflex.model.lipfm.advance_constant_torque`).  ``N`` steps are
+Eqs. 3-4) is the linear recursion ``s[k+1] = A s[k] + B tau[k]``
+(:func:`hip_reflex.model.lipfm.discretise`, as the discrete LQR's).  ``N`` steps are
 enough when torques ``|tau[k]| <= tau_max`` exist with
 
 * ``|theta[k]| <= theta_max`` at every step (the pitch limit),
@@ -37,18 +36,11 @@ import math
 
 from hip_reflex import _checks
 from hip_reflex.errors import InvalidParameter
-from hip_reflex.model.lipfm import _advance, as_state, LipfmParams
+from hip_reflex.model.lipfm import as_state, discretise, lipfm_matrices, LipfmParams
 import numpy as np
 from scipy.optimize import linprog
 
 __all__ = ['least_recovery_time']
-
-
-def _discrete_model(params, step):
-    """Return ``(A, B)`` of one ``step`` of constant torque (exact, from ``_advance``)."""
-    a = np.column_stack([_advance(tuple(e), params, 0.0, step) for e in np.eye(4)])
-    b = np.asarray(_advance((0.0, 0.0, 0.0, 0.0), params, 1.0, step))
-    return a, b
 
 
 def _responses(a, b, s0, steps):
@@ -77,22 +69,23 @@ def _feasible(free, gain, n, hold_steps, omega, box, theta_max, tau_max):
     f = free[1:m + 1]
     rows, bounds = [], []
 
-    def bounded(coefficients, limit, first):
-        """Rows ``-limit <= coefficients . s[k] <= limit`` for steps ``first .. m``."""
+    def bounded(coefficients, limit, first, last=m):
+        """Rows ``-limit <= coefficients . s[k] <= limit`` for steps ``first .. last``."""
         c = np.asarray(coefficients)
-        forced = np.einsum('j,kjt->kt', c, g[first - 1:])
-        unforced = f[first - 1:] @ c
+        forced = np.einsum('j,kjt->kt', c, g[first - 1:last])
+        unforced = f[first - 1:last] @ c
         rows.extend((forced, -forced))
         bounds.extend((limit - unforced, limit + unforced))
 
     s_row = (omega, 1.0, 0.0, 0.0)
     theta_row = (0.0, 0.0, 1.0, 0.0)
     rate_row = (0.0, 0.0, 0.0, 1.0)
-    if theta_max is not None:
-        bounded(theta_row, theta_max, 1)
     first = max(n, 1)
+    pitch = box[1] if theta_max is None else min(box[1], theta_max)
+    if theta_max is not None and first > 1:  # before the box: the pitch limit alone
+        bounded(theta_row, theta_max, 1, first - 1)
     bounded(s_row, box[0], first)
-    bounded(theta_row, box[1], first)
+    bounded(theta_row, pitch, first)
     bounded(rate_row, box[2], first)
     rest = np.array([s_row, theta_row, rate_row])
     result = linprog(np.zeros(m), A_ub=np.vstack(rows), b_ub=np.concatenate(bounds),
@@ -168,7 +161,8 @@ def least_recovery_time(state, params: LipfmParams, box, *, theta_max=None, step
         return math.inf
     hold_steps = int(math.ceil(hold / step - 1e-9))
     most = int(math.floor(horizon / step + 1e-9))
-    a, b = _discrete_model(params, step)
+    a, b = discretise(*lipfm_matrices(params), step)
+    b = b.ravel()
     free, gain = _responses(a, b, s0, most + hold_steps)
     omega = params.omega
 
